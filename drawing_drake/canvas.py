@@ -1,0 +1,297 @@
+"""The graphite coverage raster: sparse, tiled, copy-on-write.
+
+``CoverageCanvas`` holds the fraction of each pixel of the paper covered by
+graphite, in [0, 1], over a rectangle of the paper frame P. Only tiles that
+have been drawn on take memory, so a whole sheet at 20 um per pixel (75
+Mpixel) costs only what the strokes touch.
+
+Pixel (row r, col c) has its centre at
+``x = x_min + (c + 0.5) res``, ``y = y_max - (r + 0.5) res``: row 0 is the top
+edge, so ``to_array()`` looks like the sheet seen from above.
+
+Tiles are never changed in place once stored; a deposit replaces the tiles it
+touches. A copy (``copy.deepcopy``, which Drake calls when it clones abstract
+state) therefore shares the tiles and costs a dict copy, and two copies never
+interfere.
+
+Coverage is the area fraction of each pixel inside the footprint, not a
+filled polygon: each pixel takes the exact fraction of a square cut by a
+straight edge at the pixel's signed distance and normal to the footprint's
+boundary. That is exact for straight edges at any angle and off by the edge's
+curvature elsewhere (under 0.01 px of width for a 0.7 mm line at 20 um), so a
+stroke of width w and length L covers w L plus its end caps without the
+one-pixel bias of ``cv2.fillConvexPoly``.
+"""
+
+import math
+
+import numpy as np
+
+
+class CoverageCanvas:
+    """Sparse coverage raster over ``extent`` = [x_min, y_min, x_max, y_max].
+
+    Args:
+      extent: the covered rectangle in P (m).
+      resolution: pixel size (m).
+      tile_size: tile edge (pixels).
+    """
+
+    def __init__(self, extent, resolution: float, tile_size: int = 128):
+        x_min, y_min, x_max, y_max = (float(v) for v in extent)
+        self._x_min = x_min
+        self._y_max = y_max
+        self._extent = (x_min, y_min, x_max, y_max)
+        self._resolution = float(resolution)
+        self._tile = int(tile_size)
+        self._rows = int(math.ceil((y_max - y_min) / self._resolution - 1e-9))
+        self._cols = int(math.ceil((x_max - x_min) / self._resolution - 1e-9))
+        self._tiles: dict[tuple[int, int], np.ndarray] = {}
+
+    def __deepcopy__(self, memo):
+        clone = object.__new__(CoverageCanvas)
+        clone.__dict__.update(self.__dict__)
+        clone._tiles = dict(self._tiles)
+        return clone
+
+    # --- Geometry ---------------------------------------------------------
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """[x_min, y_min, x_max, y_max] in P (m)."""
+        return self._extent
+
+    @property
+    def resolution(self) -> float:
+        """Pixel size (m)."""
+        return self._resolution
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the whole raster."""
+        return self._rows, self._cols
+
+    @property
+    def tile_count(self) -> int:
+        """How many tiles hold graphite (memory is about 64 KiB each at 128)."""
+        return len(self._tiles)
+
+    def pixel_center(self, row, col):
+        """Pixel centre(s) (x, y) in P (m) for integer ``row``, ``col``."""
+        x = self._x_min + (np.asarray(col) + 0.5) * self._resolution
+        y = self._y_max - (np.asarray(row) + 0.5) * self._resolution
+        return x, y
+
+    # --- Reading ----------------------------------------------------------
+
+    def covered_area(self) -> float:
+        """Total graphite area (m^2): coverage summed times pixel area."""
+        total = sum(
+            float(tile.sum(dtype=np.float64)) for tile in self._tiles.values()
+        )
+        return total * self._resolution**2
+
+    def to_array(self, rows=None, cols=None) -> np.ndarray:
+        """Dense float32 coverage of a window (default: the whole raster).
+
+        Args:
+          rows, cols: (start, stop) pixel ranges; stop is exclusive.
+        """
+        r0, r1 = rows if rows is not None else (0, self._rows)
+        c0, c1 = cols if cols is not None else (0, self._cols)
+        r0, c0 = max(r0, 0), max(c0, 0)
+        r1, c1 = min(r1, self._rows), min(c1, self._cols)
+        out = np.zeros((max(r1 - r0, 0), max(c1 - c0, 0)), dtype=np.float32)
+        t = self._tile
+        for (tr, tc), tile in self._tiles.items():
+            top, left = tr * t, tc * t
+            a0, a1 = max(r0, top), min(r1, top + t)
+            b0, b1 = max(c0, left), min(c1, left + t)
+            if a0 < a1 and b0 < b1:
+                out[a0 - r0 : a1 - r0, b0 - c0 : b1 - c0] = tile[
+                    a0 - top : a1 - top, b0 - left : b1 - left
+                ]
+        return out
+
+    def drawn_window(self) -> tuple[tuple[int, int], tuple[int, int]]:
+        """(rows, cols) ranges of the tiles that hold graphite, or empty."""
+        if not self._tiles:
+            return (0, 0), (0, 0)
+        keys = np.array(list(self._tiles))
+        t = self._tile
+        rows = (int(keys[:, 0].min()) * t, (int(keys[:, 0].max()) + 1) * t)
+        cols = (int(keys[:, 1].min()) * t, (int(keys[:, 1].max()) + 1) * t)
+        return (rows[0], min(rows[1], self._rows)), (
+            cols[0],
+            min(cols[1], self._cols),
+        )
+
+    # --- Drawing ----------------------------------------------------------
+
+    def deposit_capsule(self, p0, p1, alpha, beta, heading) -> None:
+        """Cover the region an ellipse sweeps moving from ``p0`` to ``p1``.
+
+        Args:
+          p0, p1: ellipse centre at the start and end (x, y) in P (m).
+          alpha, beta: full major and minor axes (m), fixed over the move.
+          heading: direction of the major axis from P's +x axis (rad).
+        """
+        a = max(0.5 * float(alpha), 1e-12)
+        b = max(0.5 * float(beta), 1e-12)
+        cos_h, sin_h = math.cos(heading), math.sin(heading)
+        half_x = math.hypot(a * cos_h, b * sin_h)
+        half_y = math.hypot(a * sin_h, b * cos_h)
+        x0, y0 = float(p0[0]), float(p0[1])
+        x1, y1 = float(p1[0]), float(p1[1])
+        res = self._resolution
+        margin = 1.0 * res
+        col_lo = math.floor((min(x0, x1) - half_x - margin - self._x_min) / res)
+        col_hi = math.ceil((max(x0, x1) + half_x + margin - self._x_min) / res)
+        row_lo = math.floor((self._y_max - max(y0, y1) - half_y - margin) / res)
+        row_hi = math.ceil((self._y_max - min(y0, y1) + half_y + margin) / res)
+        col_lo, row_lo = max(col_lo, 0), max(row_lo, 0)
+        col_hi, row_hi = min(col_hi, self._cols), min(row_hi, self._rows)
+        if col_lo >= col_hi or row_lo >= row_hi:
+            return
+        xs = self._x_min + (np.arange(col_lo, col_hi) + 0.5) * res
+        ys = self._y_max - (np.arange(row_lo, row_hi) + 0.5) * res
+        dx = xs[np.newaxis, :] - x0
+        dy = ys[:, np.newaxis] - y0
+        # Pixel centres and the move, in the ellipse's axes scaled to a unit
+        # circle: there the swept region is a capsule of radius 1.
+        u = (dx * cos_h + dy * sin_h) / a
+        v = (-dx * sin_h + dy * cos_h) / b
+        su = ((x1 - x0) * cos_h + (y1 - y0) * sin_h) / a
+        sv = (-(x1 - x0) * sin_h + (y1 - y0) * cos_h) / b
+        length2 = su * su + sv * sv
+        if length2 > 0:
+            t = np.clip((u * su + v * sv) / length2, 0.0, 1.0)
+            wu, wv = u - t * su, v - t * sv
+        else:
+            wu, wv = u, v
+        r = np.maximum(np.sqrt(wu * wu + wv * wv), 1e-12)
+        # The edge's normal in P is grad r; the signed distance to the edge
+        # is, to first order, (r - 1) / |grad r|.
+        gu, gv = wu / (a * r), wv / (b * r)
+        grad = np.maximum(np.sqrt(gu * gu + gv * gv), 1e-300)
+        normal_x = np.abs(gu * cos_h - gv * sin_h) / grad
+        normal_y = np.abs(gu * sin_h + gv * cos_h) / grad
+        depth = (1.0 - r) / (grad * res)
+        coverage = _square_cut_fraction(depth, normal_x, normal_y)
+        self._merge(row_lo, col_lo, coverage.astype(np.float32))
+
+    def _merge(self, row0: int, col0: int, patch: np.ndarray) -> None:
+        """Union ``patch`` into the raster at (row0, col0) by pixelwise max."""
+        t = self._tile
+        rows, cols = patch.shape
+        for tr in range(row0 // t, (row0 + rows - 1) // t + 1):
+            for tc in range(col0 // t, (col0 + cols - 1) // t + 1):
+                a0, a1 = max(row0, tr * t), min(row0 + rows, (tr + 1) * t)
+                b0, b1 = max(col0, tc * t), min(col0 + cols, (tc + 1) * t)
+                piece = patch[a0 - row0 : a1 - row0, b0 - col0 : b1 - col0]
+                if not piece.any():
+                    continue
+                old = self._tiles.get((tr, tc))
+                tile = (
+                    np.zeros((t, t), dtype=np.float32)
+                    if old is None
+                    else old.copy()
+                )
+                view = tile[
+                    a0 - tr * t : a1 - tr * t, b0 - tc * t : b1 - tc * t
+                ]
+                np.maximum(view, piece, out=view)
+                tile.flags.writeable = False
+                self._tiles[(tr, tc)] = tile
+
+
+def _square_cut_fraction(depth, normal_x, normal_y):
+    """Area fraction of a unit square on the inner side of a straight edge.
+
+    Args:
+      depth: distance (pixels) from the square's centre to the edge, positive
+        when the centre is inside.
+      normal_x, normal_y: absolute components of the edge's unit normal.
+
+    The projection of a uniform point in the square on the normal has a
+    trapezoidal density; this is its distribution function at ``depth``.
+    """
+    wide = np.maximum(normal_x, normal_y)
+    narrow = np.minimum(normal_x, normal_y)
+    half_sum = 0.5 * (wide + narrow)
+    half_diff = 0.5 * (wide - narrow)
+    h = np.clip(depth, -half_sum, half_sum)
+    middle = 0.5 + h / np.maximum(wide, 1e-12)
+    corner_area = 2.0 * np.maximum(wide * narrow, 1e-300)
+    upper = 1.0 - (half_sum - h) ** 2 / corner_area
+    lower = (half_sum + h) ** 2 / corner_area
+    fraction = np.where(h > half_diff, upper, middle)
+    fraction = np.where(h < -half_diff, lower, fraction)
+    return np.clip(fraction, 0.0, 1.0)
+
+
+def cross_section_widths(canvas: CoverageCanvas, points, normals, half_span):
+    """Graphite width (m) across the stroke at each point: coverage integral.
+
+    Integrates coverage along the line through each point in the direction
+    of its normal, from ``-half_span`` to ``+half_span`` (m). For a stroke
+    whose edges run straight past the point this is its width exactly; near
+    ends, corners and where strokes cross it counts what else lies on that
+    line.
+
+    Args:
+      points: (N, 2) points in P (m).
+      normals: (N, 2) unit normals in P.
+      half_span: half length (m) of the integration line.
+    """
+    from scipy.ndimage import map_coordinates
+
+    points = np.asarray(points, dtype=float)
+    normals = np.asarray(normals, dtype=float)
+    res = canvas.resolution
+    step = 0.5 * res
+    offsets = np.arange(-half_span, half_span + 0.5 * step, step)
+    xs = points[:, :1] + offsets[np.newaxis, :] * normals[:, :1]
+    ys = points[:, 1:] + offsets[np.newaxis, :] * normals[:, 1:]
+    x_min, _, _, y_max = canvas.extent
+    cols = (xs - x_min) / res - 0.5
+    rows = (y_max - ys) / res - 0.5
+    r0 = max(int(np.floor(rows.min())) - 2, 0)
+    c0 = max(int(np.floor(cols.min())) - 2, 0)
+    r1 = int(np.ceil(rows.max())) + 3
+    c1 = int(np.ceil(cols.max())) + 3
+    window = canvas.to_array((r0, r1), (c0, c1))
+    samples = map_coordinates(
+        window, [rows - r0, cols - c0], order=1, mode="constant", cval=0.0
+    )
+    return samples.sum(axis=1) * step
+
+
+def canvas_image(canvas: CoverageCanvas, margin: float = 2e-3):
+    """The drawn part of the raster as a grey photograph of the paper.
+
+    Returns:
+      (image, H_paper_from_image): uint8 image, 255 white paper and 0 full
+      graphite, of the tiles that hold graphite plus ``margin`` (m); and the
+      3x3 homography from pixel [u, v, 1] (u column, v row, pixel centres at
+      integers) to [x, y, 1] in P, as DESIGN.md's ``camera.yaml`` holds it.
+    """
+    (r0, r1), (c0, c1) = canvas.drawn_window()
+    pad = int(math.ceil(margin / canvas.resolution))
+    if r0 == r1:
+        r0 = r1 = c0 = c1 = 0
+    r0, c0 = max(r0 - pad, 0), max(c0 - pad, 0)
+    rows, cols = canvas.shape
+    r1, c1 = min(r1 + pad, rows), min(c1 + pad, cols)
+    coverage = canvas.to_array((r0, r1), (c0, c1))
+    image = np.round(255.0 * (1.0 - coverage)).astype(np.uint8)
+    res = canvas.resolution
+    x_min, _, _, y_max = canvas.extent
+    H = np.array(
+        [
+            [res, 0.0, x_min + (c0 + 0.5) * res],
+            [0.0, -res, y_max - (r0 + 0.5) * res],
+            [0.0, 0.0, 1.0],
+        ]
+    )
+    return image, H

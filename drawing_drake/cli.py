@@ -1,0 +1,309 @@
+"""The ``drawing-drake`` command."""
+
+import argparse
+import json
+import logging
+import math
+import sys
+from pathlib import Path
+
+from drawing_drake import __version__
+from drawing_drake.errors import InputError
+
+_log = logging.getLogger("drawing_drake")
+
+
+def _metres(text: str) -> float:
+    return _finite(text)
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def _add_timing(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--speed", type=_finite, default=0.025, help="path speed (m/s)"
+    )
+    parser.add_argument(
+        "--dt", type=_finite, default=0.008, help="sample step (s)"
+    )
+    parser.add_argument(
+        "--out", type=Path, required=True, help="reference.csv to write"
+    )
+
+
+def _add_start(parser, default) -> None:
+    parser.add_argument(
+        "--start",
+        type=_metres,
+        nargs=2,
+        metavar=("X", "Y"),
+        default=default,
+        help="first point in the paper frame P (m), default %(default)s",
+    )
+
+
+def _add_ramp(parser) -> None:
+    parser.add_argument(
+        "--width", type=_metres, default=0.7e-3, help="width (m)"
+    )
+    parser.add_argument(
+        "--width-end",
+        type=_metres,
+        default=None,
+        help="width at the end (m); the width ramps linearly to it",
+    )
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="drawing-drake",
+        description=(
+            "Robotic pencil drawing with a wearing tip, on Drake. Files are "
+            "SI (m, N, rad, s) in the paper frame P."
+        ),
+    )
+    parser.add_argument(
+        "--version", action="version", version=f"%(prog)s {__version__}"
+    )
+    parser.add_argument(
+        "-v", "--verbose", action="store_true", help="log debug detail"
+    )
+    parser.add_argument(
+        "-q", "--quiet", action="store_true", help="log warnings only"
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    stroke = commands.add_parser(
+        "stroke", help="make and check reference strokes (reference.csv)"
+    )
+    stroke_commands = stroke.add_subparsers(
+        dest="stroke_command", required=True
+    )
+    make = stroke_commands.add_parser(
+        "make", help="generate a reference stroke"
+    )
+    kinds = make.add_subparsers(dest="kind", required=True)
+
+    paper = kinds.add_parser(
+        "paper-l",
+        help="the paper's stroke: right at one width, then down at another",
+    )
+    paper.add_argument(
+        "--widths",
+        type=_metres,
+        nargs=2,
+        metavar=("RIGHT", "DOWN"),
+        default=(1.0e-3, 0.7e-3),
+        help="widths of the two legs (m), default %(default)s",
+    )
+    paper.add_argument(
+        "--leg", type=_metres, default=0.05, help="leg length (m)"
+    )
+    _add_start(paper, (0.05, 0.10))
+    _add_timing(paper)
+
+    line = kinds.add_parser("line", help="a straight line")
+    line.add_argument("--length", type=_metres, default=0.05, help="m")
+    line.add_argument(
+        "--heading", type=_finite, default=0.0, help="rad from P's +x axis"
+    )
+    _add_ramp(line)
+    _add_start(line, (0.05, 0.075))
+    _add_timing(line)
+
+    arc = kinds.add_parser("arc", help="a circular arc")
+    arc.add_argument("--radius", type=_metres, default=0.03, help="m")
+    arc.add_argument(
+        "--sweep",
+        type=_finite,
+        default=math.pi / 2,
+        help="rad, counter-clockwise when positive",
+    )
+    arc.add_argument(
+        "--start-angle",
+        type=_finite,
+        default=-math.pi / 2,
+        help="polar angle of the first point about the centre (rad)",
+    )
+    arc.add_argument(
+        "--center",
+        type=_metres,
+        nargs=2,
+        metavar=("X", "Y"),
+        default=(0.10, 0.08),
+        help="centre in P (m), default %(default)s",
+    )
+    _add_ramp(arc)
+    _add_timing(arc)
+
+    s_curve = kinds.add_parser("s-curve", help="one period of a sine")
+    s_curve.add_argument(
+        "--length", type=_metres, default=0.08, help="extent along x (m)"
+    )
+    s_curve.add_argument("--amplitude", type=_metres, default=0.01, help="m")
+    _add_ramp(s_curve)
+    _add_start(s_curve, (0.06, 0.075))
+    _add_timing(s_curve)
+
+    validate = stroke_commands.add_parser(
+        "validate", help="check a reference.csv and describe it"
+    )
+    validate.add_argument("file", type=Path, help="reference.csv")
+
+    demo = commands.add_parser(
+        "demo",
+        help=(
+            "draw the paper's stroke open loop with the tool systems and "
+            "write the canvas and a summary"
+        ),
+    )
+    demo.add_argument(
+        "--out", type=Path, default=Path("out/demo"), help="output directory"
+    )
+    demo.add_argument(
+        "--gamma-deg",
+        type=_finite,
+        default=50.0,
+        help="pencil tilt from the paper normal (deg)",
+    )
+    demo.add_argument(
+        "--d0", type=_metres, default=None, help="sharpened tip depth (m)"
+    )
+    demo.add_argument(
+        "--force", type=_finite, default=1.5, help="contact force (N)"
+    )
+    return parser
+
+
+def _make_stroke(args):
+    from drawing_drake import stroke
+
+    common = {"speed": args.speed, "dt": args.dt}
+    if args.kind == "paper-l":
+        return stroke.paper_stroke(
+            widths=tuple(args.widths),
+            leg=args.leg,
+            start=tuple(args.start),
+            **common,
+        )
+    if args.kind == "line":
+        return stroke.line_stroke(
+            length=args.length,
+            heading=args.heading,
+            width=args.width,
+            width_end=args.width_end,
+            start=tuple(args.start),
+            **common,
+        )
+    if args.kind == "arc":
+        return stroke.arc_stroke(
+            radius=args.radius,
+            sweep=args.sweep,
+            start_angle=args.start_angle,
+            center=tuple(args.center),
+            width=args.width,
+            width_end=args.width_end,
+            **common,
+        )
+    return stroke.s_curve_stroke(
+        length=args.length,
+        amplitude=args.amplitude,
+        width=args.width,
+        width_end=args.width_end,
+        start=tuple(args.start),
+        **common,
+    )
+
+
+def _describe(reference) -> str:
+    return (
+        f"{len(reference)} samples, dt {reference.dt:g} s, "
+        f"{reference.duration:.3f} s, {reference.length() * 1e3:.2f} mm long, "
+        f"widths {reference.width.min() * 1e3:.3f}-"
+        f"{reference.width.max() * 1e3:.3f} mm"
+    )
+
+
+def _run_stroke(args) -> int:
+    from drawing_drake import stroke
+
+    if args.stroke_command == "make":
+        reference = _make_stroke(args)
+        stroke.write_reference(reference, args.out)
+        _log.info("wrote %s: %s", args.out, _describe(reference))
+        return 0
+    reference = stroke.read_reference(args.file)
+    print(f"{args.file}: valid reference stroke: {_describe(reference)}")
+    return 0
+
+
+def _run_demo(args) -> int:
+    from drawing_drake.experiments.open_loop import (
+        run_open_loop,
+        write_open_loop,
+    )
+    from drawing_drake.scenario import (
+        PAPER_GAMMA0_D0,
+        ToolConfig,
+        validate_tool,
+    )
+    from drawing_drake.stroke import paper_stroke
+
+    gamma = math.radians(args.gamma_deg)
+    d0 = args.d0
+    if d0 is None:
+        d0 = PAPER_GAMMA0_D0 if gamma == 0 else ToolConfig().d0
+    tool_config = ToolConfig(gamma=gamma, d0=d0)
+    validate_tool(tool_config)
+    reference = paper_stroke()
+    _log.info("drawing the paper's stroke open loop: %s", _describe(reference))
+    result = run_open_loop(reference, tool_config, force=args.force)
+    summary = write_open_loop(result, tool_config, args.out)
+    depth = summary["tip_depth_m"]
+    model = summary["model_width"]
+    deposited = summary["deposited_width"]
+    print(
+        f"tip depth d {depth['start'] * 1e3:.3f} -> {depth['end'] * 1e3:.3f}"
+        f" mm at {summary['force_N']:.2f} N, psi fixed at "
+        f"{math.degrees(summary['psi_rad']):.1f} deg\n"
+        f"width error against the reference: model (paper's max law) "
+        f"MAE {model['mae_m'] * 1e3:.4f} mm, V {model['V_m'] * 1e3:.2f} mm; "
+        f"deposited MAE {deposited['mae_m'] * 1e3:.4f} mm over "
+        f"{deposited['samples_measured']} samples\n"
+        f"simulated {summary['duration_s']:.1f} s in "
+        f"{summary['wall_time_s']:.2f} s"
+    )
+    out = Path(args.out)
+    for name in ("canvas.png", "camera.yaml", "widths.csv", "summary.json"):
+        print(f"wrote {out / name}")
+    _log.debug("summary: %s", json.dumps(summary))
+    return 0
+
+
+def main(argv=None) -> int:
+    """Run the command line; returns the exit code."""
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    level = logging.DEBUG if args.verbose else logging.INFO
+    if args.quiet:
+        level = logging.WARNING
+    logging.basicConfig(level=level, format="%(name)s: %(message)s")
+    try:
+        if args.command == "stroke":
+            return _run_stroke(args)
+        return _run_demo(args)
+    except InputError as error:
+        print(f"drawing-drake: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

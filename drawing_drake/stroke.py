@@ -1,0 +1,429 @@
+"""Reference strokes: the ``reference.csv`` format and stroke generators.
+
+A reference stroke is DESIGN.md's ``t,x,y,width``: time (s), position in the
+paper frame P (m) and the wanted deposition width (m), sampled at a uniform
+``dt``. Generators sample a path at constant speed: sample k lies at arc
+length ``k speed dt`` (the last sample falls within one step of the path's
+end).
+"""
+
+import csv
+import dataclasses as dc
+import io
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+
+from drawing_drake.errors import StrokeFileError
+from drawing_drake.files import atomic_write_text
+
+COLUMNS = ("t", "x", "y", "width")
+
+#: Relative tolerance on a uniform time step.
+_DT_TOLERANCE = 1e-6
+
+_log = logging.getLogger(__name__)
+
+
+@dc.dataclass(frozen=True)
+class ReferenceStroke:
+    """A sampled reference stroke, all SI, frame P.
+
+    Attributes:
+      t: sample times (s), uniform step.
+      x, y: reference positions in P (m).
+      width: wanted deposition width (m), >= 0.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    width: np.ndarray
+
+    def __post_init__(self):
+        for name in COLUMNS:
+            array = np.array(getattr(self, name), dtype=float)
+            array.flags.writeable = False
+            object.__setattr__(self, name, array)
+        _check_arrays(self.t, self.x, self.y, self.width, source="stroke")
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def dt(self) -> float:
+        """Sample step (s)."""
+        return float(self.t[1] - self.t[0])
+
+    @property
+    def duration(self) -> float:
+        """Time from the first to the last sample (s)."""
+        return float(self.t[-1] - self.t[0])
+
+    def positions(self) -> np.ndarray:
+        """(N, 2) array of [x, y] in P (m)."""
+        return np.column_stack([self.x, self.y])
+
+    def length(self) -> float:
+        """Polyline length through the samples (m)."""
+        return float(np.sum(np.hypot(np.diff(self.x), np.diff(self.y))))
+
+    def tangent_headings(self) -> np.ndarray:
+        """Heading (rad, from P's +x) of the path at each sample.
+
+        The direction towards the next sample (the last sample takes the one
+        from its predecessor), so a sample at a corner faces the leg it
+        starts. Samples that do not move take the last heading that did.
+        """
+        dx, dy = np.diff(self.x), np.diff(self.y)
+        headings = np.arctan2(dy, dx)
+        moving = np.hypot(dx, dy) > 1e-12
+        if not moving.any():
+            return np.zeros(len(self))
+        index = np.where(moving, np.arange(len(dx)), -1)
+        index = np.maximum.accumulate(index)
+        first = int(np.argmax(moving))
+        index[index < 0] = first
+        headings = headings[index]
+        return np.append(headings, headings[-1])
+
+
+# --- Reading and writing ----------------------------------------------------
+
+
+def read_reference(path) -> ReferenceStroke:
+    """Read and validate a ``reference.csv``.
+
+    Raises:
+      StrokeFileError: naming the file, line and column of the first problem.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise StrokeFileError(
+            f"{path}: cannot be read ({error.strerror})."
+        ) from None
+    return parse_reference(data, source=str(path))
+
+
+def parse_reference(
+    data: bytes, source: str = "<reference>"
+) -> ReferenceStroke:
+    """Parse ``reference.csv`` content; ``source`` names it in errors."""
+    if b"\x00" in data:
+        raise StrokeFileError(f"{source}: is not a CSV text file (binary).")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        raise StrokeFileError(
+            f"{source}: is not a CSV text file (not UTF-8 at byte "
+            f"{error.start})."
+        ) from None
+    if not text.strip():
+        raise StrokeFileError(
+            f"{source}: is empty; expected a header {','.join(COLUMNS)} and "
+            "at least two rows."
+        )
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline=""), strict=True))
+    except csv.Error as error:
+        raise StrokeFileError(
+            f"{source}: is not valid CSV ({error})."
+        ) from None
+    numbered = [(n, row) for n, row in enumerate(rows, start=1) if row]
+    header_line, header = numbered[0]
+    names = [cell.strip() for cell in header]
+    _check_header(names, source, header_line)
+    order = [names.index(name) for name in COLUMNS]
+    values = []
+    for line, row in numbered[1:]:
+        if all(not cell.strip() for cell in row):
+            continue
+        if len(row) != len(names):
+            raise StrokeFileError(
+                f"{source}: line {line}: has {len(row)} cells, the header "
+                f"has {len(names)} ({','.join(names)})."
+            )
+        values.append([_number(row[i], source, line, names[i]) for i in order])
+    if len(values) < 2:
+        raise StrokeFileError(
+            f"{source}: has {len(values)} data row(s); a stroke needs at "
+            "least two."
+        )
+    lines = [line for line, row in numbered[1:] if any(c.strip() for c in row)]
+    array = np.array(values, dtype=float)
+    _check_arrays(*array.T, source=source, lines=lines)
+    _warn_if_millimetres(array[:, 3], source)
+    return ReferenceStroke(*array.T)
+
+
+def format_reference(stroke: ReferenceStroke) -> str:
+    """``reference.csv`` text; floats written to round-trip exactly."""
+    lines = [",".join(COLUMNS)]
+    for row in zip(stroke.t, stroke.x, stroke.y, stroke.width, strict=True):
+        lines.append(",".join(repr(float(v)) for v in row))
+    return "\n".join(lines) + "\n"
+
+
+def write_reference(stroke: ReferenceStroke, path) -> Path:
+    """Write ``stroke`` to ``path`` atomically."""
+    return atomic_write_text(path, format_reference(stroke))
+
+
+def _check_header(names, source, line) -> None:
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise StrokeFileError(
+            f"{source}: line {line}: column(s) {duplicates} appear more than "
+            f"once; the header must be {','.join(COLUMNS)}."
+        )
+    missing = [name for name in COLUMNS if name not in names]
+    extra = [name for name in names if name not in COLUMNS]
+    if missing or extra:
+        parts = []
+        if missing:
+            parts.append(f"missing column(s) {missing}")
+        if extra:
+            parts.append(f"unexpected column(s) {extra}")
+        raise StrokeFileError(
+            f"{source}: line {line}: {' and '.join(parts)}; the header must "
+            f"be {','.join(COLUMNS)} (SI units, frame P)."
+        )
+
+
+def _number(cell: str, source, line, column) -> float:
+    text = cell.strip()
+    try:
+        value = float(text)
+    except ValueError:
+        raise StrokeFileError(
+            f"{source}: line {line}, column '{column}': {text!r} is not a "
+            "number."
+        ) from None
+    if not math.isfinite(value):
+        raise StrokeFileError(
+            f"{source}: line {line}, column '{column}': {text!r} is not a "
+            "finite number."
+        )
+    return value
+
+
+def _check_arrays(t, x, y, width, *, source, lines=None) -> None:
+    """Validate sample arrays; ``lines`` maps sample index to a file line."""
+
+    def where(i, column):
+        if lines is None:
+            return f"{source}: sample {i}, {column}"
+        return f"{source}: line {lines[i]}, column '{column}'"
+
+    sizes = {len(t), len(x), len(y), len(width)}
+    if len(sizes) != 1:
+        raise StrokeFileError(f"{source}: t, x, y, width differ in length.")
+    if len(t) < 2:
+        raise StrokeFileError(f"{source}: a stroke needs at least two samples.")
+    for name, array in zip(COLUMNS, (t, x, y, width), strict=True):
+        bad = np.flatnonzero(~np.isfinite(array))
+        if bad.size:
+            i = int(bad[0])
+            raise StrokeFileError(
+                f"{where(i, name)}: {float(array[i])!r} is not finite."
+            )
+    negative = np.flatnonzero(width < 0)
+    if negative.size:
+        i = int(negative[0])
+        raise StrokeFileError(
+            f"{where(i, 'width')}: {float(width[i])!r} is negative; widths "
+            "must be >= 0 m."
+        )
+    steps = np.diff(t)
+    back = np.flatnonzero(steps <= 0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise StrokeFileError(
+            f"{where(i, 't')}: {float(t[i])!r} does not increase on the "
+            f"previous t {float(t[i - 1])!r}; t must increase by a uniform "
+            "step."
+        )
+    dt = float(steps[0])
+    off = np.flatnonzero(np.abs(steps - dt) > _DT_TOLERANCE * dt)
+    if off.size:
+        i = int(off[0]) + 1
+        raise StrokeFileError(
+            f"{where(i, 't')}: step {float(steps[i - 1])!r} s differs from "
+            f"the first step {dt!r} s; t must be uniform (to "
+            f"{_DT_TOLERANCE:g} of dt)."
+        )
+
+
+def _warn_if_millimetres(width, source) -> None:
+    if np.max(width) > 5e-3:
+        _log.warning(
+            "%s: widths up to %.4g m; files are SI, so a width in mm would be "
+            "1000x too wide.",
+            source,
+            float(np.max(width)),
+        )
+
+
+# --- Generators -------------------------------------------------------------
+
+
+def _check_positive(name: str, value: float, unit: str) -> None:
+    if not (math.isfinite(value) and value > 0):
+        raise StrokeFileError(f"{name} = {value!r} {unit}: must be > 0.")
+
+
+def _check_width(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value >= 0):
+        raise StrokeFileError(f"{name} = {value!r} m: must be >= 0.")
+
+
+def _sample_path(points, widths, speed: float, dt: float) -> ReferenceStroke:
+    """Sample a dense polyline at constant ``speed`` every ``dt``.
+
+    Args:
+      points: (M, 2) polyline in P (m).
+      widths: function of arc length s (m, array) to width (m).
+    """
+    _check_positive("speed", speed, "m/s")
+    _check_positive("dt", dt, "s")
+    points = np.asarray(points, dtype=float)
+    arc = np.concatenate(
+        [[0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))]
+    )
+    step = speed * dt
+    count = int(math.floor(arc[-1] / step + 1e-9)) + 1
+    if count < 2:
+        raise StrokeFileError(
+            f"the path is {arc[-1]:.6g} m long, shorter than one step of "
+            f"speed * dt = {step:.6g} m; lower the speed or dt."
+        )
+    s = np.arange(count) * step
+    x = np.interp(s, arc, points[:, 0])
+    y = np.interp(s, arc, points[:, 1])
+    return ReferenceStroke(np.arange(count) * dt, x, y, widths(s))
+
+
+def _ramp(width: float, width_end: float | None, length: float):
+    _check_width("width", width)
+    end = width if width_end is None else width_end
+    _check_width("width_end", end)
+    return lambda s: width + (end - width) * np.clip(s / length, 0.0, 1.0)
+
+
+def paper_stroke(
+    *,
+    speed: float = 0.025,
+    dt: float = 0.008,
+    widths: tuple[float, float] = (1.0e-3, 0.7e-3),
+    leg: float = 0.05,
+    start: tuple[float, float] = (0.05, 0.10),
+) -> ReferenceStroke:
+    """The paper's stroke: right ``leg`` at ``widths[0]``, then down at [1].
+
+    Samples from the corner on take the second width. At the defaults: 4 s,
+    501 samples, 1.0 mm then 0.7 mm, from (50, 100) mm to (100, 50) mm in P.
+    """
+    _check_positive("leg", leg, "m")
+    for i, w in enumerate(widths):
+        _check_width(f"widths[{i}]", w)
+    x0, y0 = start
+    points = [(x0, y0), (x0 + leg, y0), (x0 + leg, y0 - leg)]
+    first, second = widths
+    return _sample_path(
+        points,
+        lambda s: np.where(s < leg - 1e-12, first, second),
+        speed,
+        dt,
+    )
+
+
+def line_stroke(
+    *,
+    length: float = 0.05,
+    heading: float = 0.0,
+    width: float = 0.7e-3,
+    width_end: float | None = None,
+    speed: float = 0.025,
+    dt: float = 0.008,
+    start: tuple[float, float] = (0.05, 0.075),
+) -> ReferenceStroke:
+    """A straight line from ``start`` at ``heading`` (rad, from P's +x).
+
+    The width ramps linearly from ``width`` to ``width_end`` (default: none).
+    """
+    _check_positive("length", length, "m")
+    x0, y0 = start
+    end = (x0 + length * math.cos(heading), y0 + length * math.sin(heading))
+    return _sample_path(
+        [start, end], _ramp(width, width_end, length), speed, dt
+    )
+
+
+def arc_stroke(
+    *,
+    radius: float = 0.03,
+    sweep: float = math.pi / 2,
+    start_angle: float = -math.pi / 2,
+    center: tuple[float, float] = (0.10, 0.08),
+    width: float = 0.7e-3,
+    width_end: float | None = None,
+    speed: float = 0.025,
+    dt: float = 0.008,
+) -> ReferenceStroke:
+    """A circular arc about ``center``, counter-clockwise for ``sweep`` > 0.
+
+    Starts at polar angle ``start_angle`` (rad); the width ramps as in
+    ``line_stroke``.
+    """
+    _check_positive("radius", radius, "m")
+    if not (math.isfinite(sweep) and 0 < abs(sweep) <= 2 * math.pi):
+        raise StrokeFileError(
+            f"sweep = {sweep!r} rad: must be nonzero and at most 2 pi."
+        )
+    angles = start_angle + np.linspace(0.0, sweep, 20001)
+    points = np.column_stack(
+        [
+            center[0] + radius * np.cos(angles),
+            center[1] + radius * np.sin(angles),
+        ]
+    )
+    length = radius * abs(sweep)
+    return _sample_path(points, _ramp(width, width_end, length), speed, dt)
+
+
+def s_curve_stroke(
+    *,
+    length: float = 0.08,
+    amplitude: float = 0.01,
+    width: float = 0.7e-3,
+    width_end: float | None = None,
+    speed: float = 0.025,
+    dt: float = 0.008,
+    start: tuple[float, float] = (0.06, 0.075),
+) -> ReferenceStroke:
+    """One sine period ``y = y0 + amplitude sin(2 pi u / length)`` along x.
+
+    ``length`` is the extent along x (m); the width ramps along the arc.
+    """
+    _check_positive("length", length, "m")
+    if not math.isfinite(amplitude):
+        raise StrokeFileError(f"amplitude = {amplitude!r} m: must be finite.")
+    u = np.linspace(0.0, length, 20001)
+    points = np.column_stack(
+        [start[0] + u, start[1] + amplitude * np.sin(2 * math.pi * u / length)]
+    )
+    arc = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+    return _sample_path(points, _ramp(width, width_end, arc), speed, dt)
+
+
+#: Generator names as the CLI spells them.
+GENERATORS = {
+    "paper-l": paper_stroke,
+    "line": line_stroke,
+    "arc": arc_stroke,
+    "s-curve": s_curve_stroke,
+}

@@ -1,0 +1,180 @@
+"""ToolWear: the pencil tip's depth d, worn by force and travel."""
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drawing_drake import tool
+from drawing_drake.errors import InputError
+from drawing_drake.scenario import (
+    ToolConfig,
+    WearLawConfig,
+    validate_tool,
+    validate_wear_law,
+)
+
+#: Width laws the ``width`` output can follow.
+WIDTH_LAWS = ("paper", "swept")
+
+# Discrete state layout.
+_D, _X, _Y, _FORCE, _HAS_PREVIOUS = range(5)
+
+
+class ToolWear(LeafSystem):
+    """The tip's wear state, updated every ``period`` seconds.
+
+    .. pydrake_system::
+
+        name: ToolWear
+        input_ports:
+        - contact_force
+        - tip_position
+        - psi
+        output_ports:
+        - tip_depth
+        - ellipse_axes
+        - width
+
+    - contact_force: normal force of the tip on the paper (N), >= 0 (negative
+      values read as no contact).
+    - tip_position: tip position p_PT in the paper frame P (m), size 3; only
+      x and y wear the tip.
+    - psi: angle from the ellipse's projected minor axis to the stroke
+      tangent (rad), size 1; used by ``width`` only.
+    - tip_depth: d, depth of the paper plane below the cone apex (m), size 1.
+    - ellipse_axes: [alpha, beta], full major and minor axes (m).
+    - width: deposition width across the tangent (m), by ``width_law``.
+
+    At each update ``d <- wear_step(d, F_prev, |xy - xy_prev|, K_d, ...)``,
+    which is the paper's ``d(t+1) = d(t) + K_d F(t) |xy(t+1) - xy(t)|``: the
+    force at the start of a segment wears the tip along it. The first update
+    only records the position. Outputs depend on the state (and ``width`` on
+    ``psi``), never on force or position, so the system has no feedthrough
+    from them and closes no algebraic loop.
+
+    Args:
+      tool: cone slope, tilt and the nominal sharpened depth d0.
+      K_d: wear coefficient (1/N).
+      period: update period (s).
+      wear_law: the world's wear law; the default is the paper's.
+      tip_offset: true initial depth minus ``tool.d0`` (m), DESIGN.md's
+        ``tip_offset`` effect; 0 by default.
+      width_law: "paper" for max(alpha cos psi, beta sin psi), "swept" for
+        the ellipse's exact extent.
+    """
+
+    def __init__(
+        self,
+        tool_config: ToolConfig,
+        K_d: float,
+        period: float,
+        *,
+        wear_law: WearLawConfig | None = None,
+        tip_offset: float = 0.0,
+        width_law: str = "paper",
+    ):
+        super().__init__()
+        validate_tool(tool_config)
+        wear_law = wear_law if wear_law is not None else WearLawConfig()
+        validate_wear_law(wear_law)
+        if not (math.isfinite(K_d) and K_d >= 0):
+            raise InputError(f"K_d = {K_d!r} 1/N: must be >= 0.")
+        if not (math.isfinite(period) and period > 0):
+            raise InputError(f"period = {period!r} s: must be > 0.")
+        initial_d = tool_config.d0 + tip_offset
+        if not (math.isfinite(tip_offset) and initial_d >= 0):
+            raise InputError(
+                f"tip_offset = {tip_offset!r} m with d0 = {tool_config.d0!r}"
+                " m: the true initial depth d0 + tip_offset must be >= 0."
+            )
+        if width_law not in WIDTH_LAWS:
+            raise InputError(
+                f"width_law = {width_law!r}: valid laws are {list(WIDTH_LAWS)}."
+            )
+        self._m = tool_config.m
+        self._gamma = tool_config.gamma
+        self._K_d = K_d
+        self._period = period
+        self._wear_law = wear_law
+        self._width = (
+            tool.deposition_width if width_law == "paper" else tool.swept_width
+        )
+
+        self._force_port = self.DeclareVectorInputPort("contact_force", 1)
+        self._position_port = self.DeclareVectorInputPort("tip_position", 3)
+        self._psi_port = self.DeclareVectorInputPort("psi", 1)
+        initial = np.zeros(5)
+        initial[_D] = initial_d
+        self._state_index = self.DeclareDiscreteState(initial)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+
+        state_ticket = {self.xd_ticket()}
+        self.DeclareVectorOutputPort(
+            "tip_depth",
+            1,
+            self._calc_tip_depth,
+            prerequisites_of_calc=state_ticket,
+        )
+        self.DeclareVectorOutputPort(
+            "ellipse_axes",
+            2,
+            self._calc_axes,
+            prerequisites_of_calc=state_ticket,
+        )
+        self.DeclareVectorOutputPort(
+            "width",
+            1,
+            self._calc_width,
+            prerequisites_of_calc={
+                self.xd_ticket(),
+                self._psi_port.ticket(),
+            },
+        )
+
+    @property
+    def period(self) -> float:
+        """Update period (s)."""
+        return self._period
+
+    def _depth(self, context) -> float:
+        return context.get_discrete_state(self._state_index).GetAtIndex(_D)
+
+    def _update(self, context, discrete_state) -> None:
+        old = context.get_discrete_state(self._state_index).value()
+        new = old.copy()
+        position = self._position_port.Eval(context)
+        force = max(float(self._force_port.Eval(context)[0]), 0.0)
+        if old[_HAS_PREVIOUS]:
+            distance = math.hypot(position[0] - old[_X], position[1] - old[_Y])
+            law = self._wear_law
+            new[_D] = tool.wear_step(
+                old[_D],
+                old[_FORCE],
+                distance,
+                self._K_d,
+                force_exponent=law.force_exponent,
+                reference_force=law.reference_force,
+                speed=distance / self._period,
+                speed_coefficient=law.speed_coefficient,
+            )
+        new[_X], new[_Y] = position[0], position[1]
+        new[_FORCE] = force
+        new[_HAS_PREVIOUS] = 1.0
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)
+
+    def _calc_tip_depth(self, context, output: BasicVector) -> None:
+        output.SetAtIndex(0, self._depth(context))
+
+    def _calc_axes(self, context, output: BasicVector) -> None:
+        alpha, beta = tool.ellipse_axes(
+            self._depth(context), self._m, self._gamma
+        )
+        output.SetFromVector([alpha, beta])
+
+    def _calc_width(self, context, output: BasicVector) -> None:
+        alpha, beta = tool.ellipse_axes(
+            self._depth(context), self._m, self._gamma
+        )
+        psi = float(self._psi_port.Eval(context)[0])
+        output.SetAtIndex(0, float(self._width(alpha, beta, psi)))

@@ -1,0 +1,273 @@
+"""The tool-tip model of the paper, as pure functions: one model, many users.
+
+The functions here are called by the LeafSystems, the optimal-control
+problem, the learning code and the diagnosis alike. Each works on floats,
+numpy arrays, ``AutoDiffXd`` and ``symbolic.Expression`` (and numpy arrays of
+those). Numeric (float) arguments are validated; AutoDiff and symbolic ones
+are passed through unchecked, since a value-dependent check cannot be made on
+an expression and a solver must be free to explore.
+
+Geometry (the paper's "Tool Tip Modeling" section). The pencil tip is a cone
+of slope ``m`` (rise over run of its flank: a cone half-angle of
+``atan(1/m)``, 10.4 deg for m = 5.45). The paper is a plane of slope
+``a = tan(gamma)`` in the cone's frame, ``gamma`` the tilt of the pencil axis
+from the paper normal, cutting the cone at ``d`` below its apex along the axis
+(``d`` grows as the tip wears). The section is an ellipse with full axes
+
+    alpha = 2 m sqrt(1 + a^2) d / (m^2 - a^2)    (major, along the tilt)
+    beta  = 2 d / sqrt(m^2 - a^2)                (minor)
+
+an ellipse only while ``|a| < m``.
+
+Orientation. ``psi`` is the angle between the ellipse's minor axis, projected
+on the paper, and the stroke tangent (the paper's end-effector section). At
+``psi = 0`` the minor axis runs along the path and the major axis across it.
+The deposition width, measured perpendicular to the tangent, is
+
+    W = max(alpha cos psi, beta sin psi)                   (paper, planning)
+    W_swept = sqrt(alpha^2 cos^2 psi + beta^2 sin^2 psi)   (exact extent)
+
+The paper's OCP prints the first law with sin and cos swapped, which is psi
+measured from the major axis instead; this package uses the convention above
+everywhere. ``max()`` under-reads the exact extent by up to sqrt(2), at
+``tan psi = alpha / beta``.
+
+Parameter consistency. The paper's numbers do not fit its own formulas: with
+m = 5.45 and gamma = 0 a 0.1 mm tip needs d = 0.2725 mm (not 0.1 mm), and a
+1.0 mm line at gamma = 50 deg needs d >= 1.668 mm. The defaults this package
+uses instead are in ``drawing_drake.scenario`` and docs/model.md.
+"""
+
+import functools
+import numbers
+
+import numpy as np
+import pydrake.math as drake_math
+
+# --- Type dispatch --------------------------------------------------------
+
+
+def _is_numeric(value) -> bool:
+    """True for Python numbers and numpy arrays of a real number dtype."""
+    if isinstance(value, numbers.Real):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "biuf"
+    return False
+
+
+def _maximum(a, b):
+    """Elementwise max of two values of any supported scalar type."""
+    if _is_numeric(a) and _is_numeric(b):
+        return np.maximum(a, b)
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.vectorize(drake_math.max, otypes=[object])(a, b)
+    return drake_math.max(a, b)
+
+
+def _any_scalar_type(function):
+    """Let ``function`` take AutoDiffXd and Expression as well as floats.
+
+    numpy raises "invalid value" warnings after its object-dtype loops over
+    Expressions (floating-point flags left by pydrake, meaningless for a
+    symbolic value); they are silenced when any argument is not numeric, and
+    kept for numeric arguments.
+    """
+
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        values = list(args) + list(kwargs.values())
+        if all(_is_numeric(value) for value in values):
+            return function(*args, **kwargs)
+        with np.errstate(all="ignore"):
+            return function(*args, **kwargs)
+
+    return wrapper
+
+
+def _check(name: str, value, ok, valid: str) -> None:
+    """Raise a ValueError naming ``name`` unless ``ok(value)`` holds.
+
+    Only numeric values are checked; AutoDiff and symbolic values pass.
+    """
+    if not _is_numeric(value):
+        return
+    array = np.asarray(value, dtype=float)
+    bad = ~np.asarray(ok(array))
+    if np.any(bad):
+        shown = array[bad].flat[0] if array.ndim else float(array)
+        raise ValueError(f"{name} = {shown!r} is out of range: {name} {valid}.")
+
+
+def _check_section(m, gamma) -> None:
+    _check("m", m, lambda v: np.isfinite(v) & (v > 0), "must be > 0")
+    _check(
+        "gamma",
+        gamma,
+        lambda v: np.isfinite(v) & (v >= 0) & (v < np.pi / 2),
+        "must be in [0, pi/2) rad",
+    )
+    if _is_numeric(m) and _is_numeric(gamma):
+        a = np.tan(np.asarray(gamma, dtype=float))
+        if np.any(np.abs(a) >= m):
+            limit = np.degrees(np.arctan(np.min(m)))
+            raise ValueError(
+                f"gamma = {np.degrees(np.max(gamma)):.3f} deg with m = "
+                f"{np.min(m)!r}: |tan(gamma)| >= m, so the paper plane cuts "
+                f"the cone in no ellipse; gamma must be < atan(m) = "
+                f"{limit:.3f} deg."
+            )
+
+
+# --- The model -----------------------------------------------------------
+
+
+@_any_scalar_type
+def ellipse_axes(d, m, gamma):
+    """Full axes (alpha, beta) of the tip's contact ellipse (m).
+
+    Args:
+      d: depth of the paper plane below the cone apex along the pencil axis
+        (m), >= 0.
+      m: cone slope (rise over run of the flank), > 0.
+      gamma: pencil tilt from the paper normal (rad), 0 <= gamma < atan(m).
+
+    Returns:
+      (alpha, beta): the major axis (along the tilt direction) and the minor
+      axis, full lengths in m. Equal when gamma = 0.
+    """
+    _check("d", d, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0 m")
+    _check_section(m, gamma)
+    a = np.tan(gamma)
+    denominator = m * m - a * a
+    alpha = 2.0 * m * np.sqrt(1.0 + a * a) * d / denominator
+    beta = 2.0 * d / np.sqrt(denominator)
+    return alpha, beta
+
+
+@_any_scalar_type
+def depth_for_axes(alpha, m, gamma):
+    """The depth d (m) at which the major axis has full length ``alpha`` (m).
+
+    The inverse of ``ellipse_axes`` for its first output; at gamma = 0 both
+    axes are equal, so this is also the depth for a given tip diameter.
+    """
+    _check("alpha", alpha, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0")
+    _check_section(m, gamma)
+    a = np.tan(gamma)
+    return alpha * (m * m - a * a) / (2.0 * m * np.sqrt(1.0 + a * a))
+
+
+@_any_scalar_type
+def deposition_width(alpha, beta, psi):
+    """The paper's deposition width (m): ``max(alpha cos psi, beta sin psi)``.
+
+    Args:
+      alpha, beta: full ellipse axes (m), as from ``ellipse_axes``.
+      psi: angle from the projected minor axis to the stroke tangent (rad);
+        the law is meant for psi in [0, pi/2].
+    """
+    return _maximum(alpha * np.cos(psi), beta * np.sin(psi))
+
+
+@_any_scalar_type
+def swept_width(alpha, beta, psi):
+    """The exact extent (m) of the contact ellipse across the path.
+
+    ``sqrt(alpha^2 cos^2 psi + beta^2 sin^2 psi)``: the width a rigid ellipse
+    sweeps moving along the tangent, with psi as in ``deposition_width``.
+    """
+    c = np.cos(psi)
+    s = np.sin(psi)
+    return np.sqrt(alpha * alpha * c * c + beta * beta * s * s)
+
+
+@_any_scalar_type
+def contact_force(z, z_ref, theta, theta0):
+    """The paper's linear force map ``F = theta (z - z_ref) + theta0`` (N).
+
+    Args:
+      z: tip height in the paper frame P (m).
+      z_ref: paper surface height under the tip (m); z < z_ref penetrates.
+      theta: slope (N/m); negative, so that pressing in gives F > 0.
+      theta0: offset (N).
+
+    The map is linear everywhere, as the paper fits it; it is meaningful only
+    in contact, and callers that need F >= 0 must clip it.
+    """
+    return theta * (z - z_ref) + theta0
+
+
+@_any_scalar_type
+def wear_step(
+    d,
+    force,
+    distance,
+    K_d,
+    *,
+    force_exponent=1.0,
+    reference_force=1.0,
+    speed=0.0,
+    speed_coefficient=0.0,
+):
+    """One step of tip degradation: the new depth d (m).
+
+    The paper's law is ``d + K_d F |dxy|``. The keyword arguments give the
+    world-side variants of DESIGN.md's ``wear_law`` effect, and at their
+    defaults reduce exactly to the paper's law:
+
+        d + K_d F_ref (F / F_ref)^n |dxy| (1 + c_v v)
+
+    Args:
+      d: depth before the step (m), >= 0.
+      force: normal force during the step (N), >= 0.
+      distance: distance travelled on the paper during the step (m), >= 0.
+      K_d: wear coefficient (m of depth per N per m of travel, i.e. 1/N).
+      force_exponent: n, > 0. 1 is the paper's law.
+      reference_force: F_ref (N), > 0, the force at which the law with
+        exponent n equals the paper's.
+      speed: path speed v during the step (m/s), >= 0.
+      speed_coefficient: c_v (s/m): fractional extra wear per m/s of speed.
+    """
+    _check("d", d, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0 m")
+    _check(
+        "force", force, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0 N"
+    )
+    _check(
+        "distance",
+        distance,
+        lambda v: np.isfinite(v) & (v >= 0),
+        "must be >= 0 m",
+    )
+    _check("K_d", K_d, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0 1/N")
+    _check(
+        "force_exponent",
+        force_exponent,
+        lambda v: np.isfinite(v) & (v > 0),
+        "must be > 0",
+    )
+    _check(
+        "reference_force",
+        reference_force,
+        lambda v: np.isfinite(v) & (v > 0),
+        "must be > 0 N",
+    )
+    _check("speed", speed, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0")
+    if _is_numeric(force_exponent) and np.all(force_exponent == 1.0):
+        increment = K_d * force * distance
+    else:
+        scaled = (force / reference_force) ** force_exponent
+        increment = K_d * reference_force * scaled * distance
+    if not (_is_numeric(speed_coefficient) and np.all(speed_coefficient == 0)):
+        increment = increment * (1.0 + speed_coefficient * speed)
+    return d + increment
+
+
+@_any_scalar_type
+def major_axis_heading(tangent_heading, psi):
+    """Heading (rad, from P's +x axis) of the ellipse's major axis.
+
+    With the minor axis at ``psi`` from the tangent (counter-clockwise), the
+    major axis, perpendicular to it, is at ``tangent_heading + psi + pi/2``.
+    """
+    return tangent_heading + psi + np.pi / 2.0

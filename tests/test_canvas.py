@@ -1,0 +1,111 @@
+"""The coverage raster against closed-form areas and widths."""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from drawing_drake import tool
+from drawing_drake.canvas import (
+    CoverageCanvas,
+    canvas_image,
+    cross_section_widths,
+)
+
+ALPHA, BETA = tool.ellipse_axes(1.8e-3, 5.45, math.radians(50.0))
+SHEET = [0.0, 0.0, 0.20, 0.15]
+
+
+def straight(canvas, start, heading, length, psi, steps=250):
+    direction = np.array([math.cos(heading), math.sin(heading)])
+    major = tool.major_axis_heading(heading, psi)
+    for k in range(steps):
+        canvas.deposit_capsule(
+            start + direction * length * k / steps,
+            start + direction * length * (k + 1) / steps,
+            ALPHA,
+            BETA,
+            major,
+        )
+
+
+@pytest.mark.parametrize("heading", [0.0, 0.3, math.pi / 4, 2.5, -1.2])
+@pytest.mark.parametrize("psi", [0.0, 0.6, math.pi / 2])
+def test_straight_stroke_covers_its_closed_form_area(heading, psi):
+    canvas = CoverageCanvas(SHEET, 2e-5)
+    straight(canvas, np.array([0.1, 0.07]), heading, 0.04, psi)
+    # Width times length plus the two half-ellipse caps.
+    width = tool.swept_width(ALPHA, BETA, psi)
+    exact = width * 0.04 + math.pi * ALPHA * BETA / 4
+    assert canvas.covered_area() == pytest.approx(exact, rel=5e-4)
+
+
+def test_single_ellipse_area():
+    canvas = CoverageCanvas(SHEET, 2e-5)
+    canvas.deposit_capsule((0.1, 0.1), (0.1, 0.1), ALPHA, BETA, 0.4)
+    assert canvas.covered_area() == pytest.approx(
+        math.pi * ALPHA * BETA / 4, rel=1e-3
+    )
+
+
+def test_cross_section_width_is_the_swept_width():
+    canvas = CoverageCanvas(SHEET, 2e-5)
+    heading, psi = 0.4, 0.7
+    straight(canvas, np.array([0.05, 0.05]), heading, 0.03, psi)
+    s = np.linspace(0.005, 0.025, 9)
+    points = np.array([0.05, 0.05]) + np.outer(
+        s, [math.cos(heading), math.sin(heading)]
+    )
+    normals = np.tile([-math.sin(heading), math.cos(heading)], (len(s), 1))
+    widths = cross_section_widths(canvas, points, normals, 1.5e-3)
+    assert widths == pytest.approx(
+        np.full(len(s), tool.swept_width(ALPHA, BETA, psi)), rel=1e-3
+    )
+
+
+def test_copies_share_tiles_but_not_deposits():
+    canvas = CoverageCanvas(SHEET, 2e-5)
+    canvas.deposit_capsule((0.02, 0.02), (0.03, 0.02), ALPHA, BETA, 0.0)
+    before = canvas.covered_area()
+    clone = copy.deepcopy(canvas)
+    clone.deposit_capsule((0.02, 0.05), (0.03, 0.05), ALPHA, BETA, 0.0)
+    assert canvas.covered_area() == before
+    assert clone.covered_area() > 1.9 * before
+    canvas.deposit_capsule((0.02, 0.02), (0.02, 0.03), ALPHA, BETA, 0.0)
+    assert clone.covered_area() == pytest.approx(2 * before, rel=1e-6)
+
+
+def test_storage_is_sparse():
+    canvas = CoverageCanvas(SHEET, 2e-5)  # 10000 x 7500 pixels dense.
+    straight(canvas, np.array([0.05, 0.10]), 0.0, 0.05, 0.0)
+    straight(canvas, np.array([0.10, 0.10]), -math.pi / 2, 0.05, 0.0)
+    assert canvas.shape == (7500, 10000)
+    # Two 5 cm legs about a tile (2.56 mm) wide: a few tiles along each.
+    assert canvas.tile_count < 120  # vs 4600 tiles for the whole sheet.
+
+
+def test_image_homography_maps_pixels_to_the_paper():
+    canvas = CoverageCanvas(SHEET, 2e-5)
+    spot = np.array([0.0712, 0.0433])
+    canvas.deposit_capsule(spot, spot, 0.4e-3, 0.4e-3, 0.0)
+    image, H = canvas_image(canvas, margin=1e-3)
+    darkness = 255.0 - image.astype(float)
+    v, u = np.indices(image.shape)
+    centroid = np.array(
+        [(u * darkness).sum(), (v * darkness).sum(), darkness.sum()]
+    )
+    mapped = H @ centroid
+    # The dark spot's centroid, mapped through H, is the spot in P.
+    assert mapped[:2] / mapped[2] == pytest.approx(spot, abs=1e-7)
+
+
+def test_deposits_outside_the_extent_are_clipped():
+    canvas = CoverageCanvas([0.0, 0.0, 0.01, 0.01], 2e-5)
+    canvas.deposit_capsule((0.5, 0.5), (0.6, 0.5), ALPHA, BETA, 0.0)
+    assert canvas.tile_count == 0
+    canvas.deposit_capsule((0.0, 0.005), (0.0, 0.005), 1e-3, 1e-3, 0.0)
+    # Half a 1 mm disc lies on the raster.
+    assert canvas.covered_area() == pytest.approx(
+        math.pi * 0.25e-6 / 2, rel=2e-3
+    )

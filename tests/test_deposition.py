@@ -1,0 +1,172 @@
+"""Deposition alone: ports, areas of drawn strokes, independence."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drawing_drake import tool
+from drawing_drake.errors import InputError
+from drawing_drake.scenario import DepositionConfig
+from drawing_drake.systems import Deposition
+
+DT = 0.008
+ALPHA, BETA = tool.ellipse_axes(1.8e-3, 5.45, math.radians(50.0))
+
+
+def build(samples):
+    """A diagram feeding Deposition rows [x, y, heading, alpha, beta, contact].
+
+    ``samples``: (6, N) values at t = 0, DT, 2 DT, ...
+    """
+    samples = np.asarray(samples, dtype=float)
+    times = DT * np.arange(samples.shape[1])
+    builder = DiagramBuilder()
+    dut = builder.AddSystem(Deposition(DepositionConfig(), DT))
+    source = builder.AddSystem(
+        TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, samples))
+    )
+    split = builder.AddSystem(Demultiplexer([3, 2, 1]))
+    builder.Connect(source.get_output_port(), split.get_input_port())
+    for i, name in enumerate(["contact_pose", "ellipse_axes", "in_contact"]):
+        builder.Connect(split.get_output_port(i), dut.GetInputPort(name))
+    return builder.Build(), dut, times[-1]
+
+
+def draw(samples):
+    diagram, dut, end = build(samples)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(end + 0.5 * DT)
+    return dut.get_canvas(dut.GetMyContextFromRoot(simulator.get_context()))
+
+
+def arc_samples(radius, sweep, psi, steps=300, contact=1.0):
+    angles = np.linspace(0.0, sweep, steps + 1)
+    tangent = angles + math.pi / 2
+    return np.vstack(
+        [
+            0.1 + radius * np.cos(angles),
+            0.07 + radius * np.sin(angles),
+            tool.major_axis_heading(tangent, psi),
+            np.full(steps + 1, ALPHA),
+            np.full(steps + 1, BETA),
+            np.full(steps + 1, contact),
+        ]
+    )
+
+
+def test_ports():
+    dut = Deposition(DepositionConfig(), DT)
+    assert {
+        dut.get_input_port(i).get_name(): dut.get_input_port(i).size()
+        for i in range(dut.num_input_ports())
+    } == {"contact_pose": 3, "ellipse_axes": 2, "in_contact": 1}
+    assert dut.num_output_ports() == 1
+    assert dut.get_output_port(0).get_name() == "coverage"
+
+
+def test_straight_stroke_area_within_half_a_percent():
+    count = 251
+    x = np.linspace(0.05, 0.10, count)
+    psi = 0.4
+    samples = np.vstack(
+        [
+            x,
+            np.full(count, 0.1),
+            np.full(count, tool.major_axis_heading(0.0, psi)),
+            np.full(count, ALPHA),
+            np.full(count, BETA),
+            np.ones(count),
+        ]
+    )
+    canvas = draw(samples)
+    width = tool.swept_width(ALPHA, BETA, psi)
+    exact = width * 0.05 + math.pi * ALPHA * BETA / 4
+    assert canvas.covered_area() == pytest.approx(exact, rel=5e-3)
+    assert canvas.covered_area() == pytest.approx(exact, rel=5e-4)
+
+
+@pytest.mark.parametrize("psi", [0.0, math.pi / 2])
+def test_arc_area_is_an_annular_sector_plus_caps(psi):
+    radius, sweep = 0.03, math.pi / 2
+    canvas = draw(arc_samples(radius, sweep, psi))
+    # The ellipse turns with the tangent, its axes radial and tangential:
+    # it sweeps the annulus radius +- half its width across, and its two
+    # halves beyond the end rays are the caps.
+    half = 0.5 * tool.swept_width(ALPHA, BETA, psi)
+    exact = sweep * 2 * radius * half + math.pi * ALPHA * BETA / 4
+    assert canvas.covered_area() == pytest.approx(exact, rel=5e-3)
+    assert canvas.covered_area() == pytest.approx(exact, rel=5e-4)
+
+
+def test_turning_in_place_paints_the_fan():
+    turn = math.pi / 2
+    samples = np.array(
+        [
+            [0.1, 0.1],
+            [0.1, 0.1],
+            [0.0, turn],
+            [ALPHA, ALPHA],
+            [BETA, BETA],
+            [1.0, 1.0],
+        ]
+    )
+    canvas = draw(samples)
+    # Independent value: the union of rotated ellipses in polar form,
+    # area = 1/2 integral of max over the turn of rho(theta - phi)^2.
+    a, b = ALPHA / 2, BETA / 2
+    theta = np.linspace(0, 2 * math.pi, 4001)[:-1, None]
+    phi = np.linspace(0, turn, 2001)[None, :]
+    rho2 = (a * b) ** 2 / (
+        (b * np.cos(theta - phi)) ** 2 + (a * np.sin(theta - phi)) ** 2
+    )
+    fan = 0.5 * rho2.max(axis=1).sum() * (2 * math.pi / 4000)
+    assert canvas.covered_area() == pytest.approx(fan, rel=2e-3)
+
+
+def test_nothing_is_drawn_out_of_contact():
+    canvas = draw(arc_samples(0.02, 1.0, 0.0, steps=50, contact=0.0))
+    assert canvas.covered_area() == 0.0
+    assert canvas.tile_count == 0
+
+
+def test_touch_down_paints_one_ellipse():
+    samples = arc_samples(0.02, 1e-9, 0.0, steps=1)
+    samples[5] = [1.0, 0.0]  # In contact at t = 0 only.
+    canvas = draw(samples)
+    assert canvas.covered_area() == pytest.approx(
+        math.pi * ALPHA * BETA / 4, rel=1e-3
+    )
+
+
+def test_two_simulators_on_one_system_do_not_interfere():
+    diagram, dut, end = build(arc_samples(0.03, math.pi / 2, 0.0))
+    first, second = Simulator(diagram), Simulator(diagram)
+    first.AdvanceTo(end + 0.5 * DT)
+    second.AdvanceTo(0.5 * end)
+    first.AdvanceTo(end + 0.5 * DT)
+
+    def area(simulator):
+        context = dut.GetMyContextFromRoot(simulator.get_context())
+        return dut.get_canvas(context).covered_area()
+
+    full, half = area(first), area(second)
+    caps = math.pi * ALPHA * BETA / 4
+    # Half the arc's band, plus the caps, in the second.
+    assert half - caps == pytest.approx(0.5 * (full - caps), rel=2e-2)
+    # And the first is still the whole arc.
+    radius, sweep = 0.03, math.pi / 2
+    assert full == pytest.approx(sweep * radius * ALPHA + caps, rel=5e-4)
+
+
+def test_bad_configuration_is_named():
+    with pytest.raises(InputError, match="deposition.resolution"):
+        Deposition(DepositionConfig(resolution=0.0), DT)
+    with pytest.raises(InputError, match="deposition.extent"):
+        Deposition(DepositionConfig(extent=[0.0, 0.0, -1.0, 1.0]), DT)
+    with pytest.raises(InputError, match="period"):
+        Deposition(DepositionConfig(), -1.0)
