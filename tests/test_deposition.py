@@ -170,3 +170,24 @@ def test_bad_configuration_is_named():
         Deposition(DepositionConfig(extent=[0.0, 0.0, -1.0, 1.0]), DT)
     with pytest.raises(InputError, match="period"):
         Deposition(DepositionConfig(), -1.0)
+
+
+def test_alone_with_fixed_inputs():
+    dut = Deposition(DepositionConfig(), DT)
+    context = dut.CreateDefaultContext()
+    dut.GetInputPort("ellipse_axes").FixValue(context, [ALPHA, BETA])
+    dut.GetInputPort("in_contact").FixValue(context, [1.0])
+    pose = dut.GetInputPort("contact_pose")
+    pose.FixValue(context, [0.05, 0.05, math.pi / 2])
+    simulator = Simulator(dut, context)
+    simulator.AdvanceTo(0.5 * DT)  # The update at t = 0: touch down.
+    ellipse = math.pi * ALPHA * BETA / 4
+    canvas = dut.GetOutputPort("coverage").Eval(context)
+    assert canvas.covered_area() == pytest.approx(ellipse, rel=1e-3)
+    pose.FixValue(context, [0.051, 0.05, math.pi / 2])
+    simulator.AdvanceTo(1.5 * DT)  # The update at DT: 1 mm to the right.
+    # Major axis across the move (psi = 0): alpha wide, 1 mm long, plus caps.
+    canvas = dut.GetOutputPort("coverage").Eval(context)
+    assert canvas.covered_area() == pytest.approx(
+        ellipse + ALPHA * 1e-3, rel=1e-3
+    )

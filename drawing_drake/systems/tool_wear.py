@@ -17,8 +17,8 @@ from drawing_drake.scenario import (
 #: Width laws the ``width`` output can follow.
 WIDTH_LAWS = ("paper", "swept")
 
-# Discrete state layout.
-_D, _X, _Y, _FORCE, _HAS_PREVIOUS = range(5)
+# The memory state's layout: the last update's position and force.
+_X, _Y, _FORCE, _HAS_PREVIOUS = range(4)
 
 
 class ToolWear(LeafSystem):
@@ -104,32 +104,23 @@ class ToolWear(LeafSystem):
         self._force_port = self.DeclareVectorInputPort("contact_force", 1)
         self._position_port = self.DeclareVectorInputPort("tip_position", 3)
         self._psi_port = self.DeclareVectorInputPort("psi", 1)
-        initial = np.zeros(5)
-        initial[_D] = initial_d
-        self._state_index = self.DeclareDiscreteState(initial)
+        self._depth_index = self.DeclareDiscreteState([initial_d])
+        self._memory_index = self.DeclareDiscreteState(np.zeros(4))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
-        state_ticket = {self.xd_ticket()}
-        self.DeclareVectorOutputPort(
-            "tip_depth",
-            1,
-            self._calc_tip_depth,
-            prerequisites_of_calc=state_ticket,
-        )
+        self.DeclareStateOutputPort("tip_depth", self._depth_index)
+        depth_ticket = self.discrete_state_ticket(self._depth_index)
         self.DeclareVectorOutputPort(
             "ellipse_axes",
             2,
             self._calc_axes,
-            prerequisites_of_calc=state_ticket,
+            prerequisites_of_calc={depth_ticket},
         )
         self.DeclareVectorOutputPort(
             "width",
             1,
             self._calc_width,
-            prerequisites_of_calc={
-                self.xd_ticket(),
-                self._psi_port.ticket(),
-            },
+            prerequisites_of_calc={depth_ticket, self._psi_port.ticket()},
         )
 
     @property
@@ -138,18 +129,18 @@ class ToolWear(LeafSystem):
         return self._period
 
     def _depth(self, context) -> float:
-        return context.get_discrete_state(self._state_index).GetAtIndex(_D)
+        return context.get_discrete_state(self._depth_index).GetAtIndex(0)
 
     def _update(self, context, discrete_state) -> None:
-        old = context.get_discrete_state(self._state_index).value()
-        new = old.copy()
+        old = context.get_discrete_state(self._memory_index).value()
+        depth = self._depth(context)
         position = self._position_port.Eval(context)
         force = max(float(self._force_port.Eval(context)[0]), 0.0)
         if old[_HAS_PREVIOUS]:
             distance = math.hypot(position[0] - old[_X], position[1] - old[_Y])
             law = self._wear_law
-            new[_D] = tool.wear_step(
-                old[_D],
+            depth = tool.wear_step(
+                depth,
                 old[_FORCE],
                 distance,
                 self._K_d,
@@ -158,13 +149,12 @@ class ToolWear(LeafSystem):
                 speed=distance / self._period,
                 speed_coefficient=law.speed_coefficient,
             )
-        new[_X], new[_Y] = position[0], position[1]
-        new[_FORCE] = force
-        new[_HAS_PREVIOUS] = 1.0
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)
-
-    def _calc_tip_depth(self, context, output: BasicVector) -> None:
-        output.SetAtIndex(0, self._depth(context))
+        discrete_state.get_mutable_vector(self._depth_index).SetAtIndex(
+            0, depth
+        )
+        discrete_state.get_mutable_vector(self._memory_index).SetFromVector(
+            [position[0], position[1], force, 1.0]
+        )
 
     def _calc_axes(self, context, output: BasicVector) -> None:
         alpha, beta = tool.ellipse_axes(

@@ -1,8 +1,8 @@
 # Sourced by scripts/demo and scripts/test: make .venv and install into it.
 #
 # ensure_venv EXTRA   installs the project (editable) with extra EXTRA
-#                     ("" for none), reinstalling only when pyproject.toml or
-#                     the extra changed since the last install.
+#                     ("" for none), reinstalling only when pyproject.toml
+#                     changed or EXTRA was not yet installed with it.
 
 ensure_venv() {
   local extra="$1"
@@ -28,14 +28,17 @@ ensure_venv() {
   fi
   local spec="."
   [ -n "$extra" ] && spec=".[$extra]"
+  # The stamp names this pyproject.toml and lists the extras installed.
   local stamp
-  stamp=".venv/.installed-$( (cat pyproject.toml; echo "$spec") |
-    sha256sum | cut -c1-16)"
-  if [ ! -f "$stamp" ]; then
+  stamp=".venv/.installed-$(sha256sum pyproject.toml | cut -c1-16)"
+  if [ ! -f "$stamp" ] || ! grep -qxF "extra:$extra" "$stamp"; then
     echo "installing drawing-drake ($spec) into .venv"
     .venv/bin/python -m pip install --quiet --upgrade pip
     .venv/bin/python -m pip install --quiet -e "$spec"
-    rm -f .venv/.installed-*
-    touch "$stamp"
+    if [ ! -f "$stamp" ]; then
+      rm -f .venv/.installed-*
+      echo "extra:" >"$stamp"
+    fi
+    echo "extra:$extra" >>"$stamp"
   fi
 }
