@@ -246,14 +246,14 @@ def _run_stroke(args) -> int:
 
 
 def _run_demo(args) -> int:
-    from drawing_drake.experiments.open_loop import (
-        run_open_loop,
-        write_open_loop,
-    )
-    from drawing_drake.scenario import (
+    from drawing_drake.config import (
         PAPER_GAMMA0_D0,
         ToolConfig,
         validate_tool,
+    )
+    from drawing_drake.experiments.open_loop import (
+        run_open_loop,
+        write_open_loop,
     )
     from drawing_drake.stroke import paper_stroke
 

@@ -1,138 +1,252 @@
-"""Configuration dataclasses: every tunable, its unit and its default.
+"""Scenario: everything a station run needs, loaded from YAML in layers.
 
-This module is the one place where defaults live. Each dataclass loads from
-YAML with ``pydrake.common.yaml.yaml_load_typed`` (unknown keys are refused)
-and dumps with ``yaml_dump_typed``. The station issue adds the full
-``Scenario`` here.
-
-Default tool (see docs/model.md for the arithmetic). The paper's own numbers
-are inconsistent under its formulas, so the defaults are chosen to make its
-experiment possible: with m = 5.45 and gamma = 50 deg, d0 = 1.8 mm gives a
-contact ellipse of 1.079 mm x 0.677 mm, so the paper's 1.0 mm and 0.7 mm
-widths are both reachable (by turning psi) from the first sample on. For the
-paper's perpendicular baseline, ``PAPER_GAMMA0_D0`` reproduces its stated
-0.1 mm initial tip.
+``LoadScenario`` reads defaults, then a file, then an override string
+(``--scenario-text``), each with ``yaml_load_typed``, so an unknown or
+misspelt key fails loudly. The planning model's estimates (``planning_model``)
+and the world's truth (``world``) are separate sections: the planner reads
+only the first.
 """
 
+import copy
 import dataclasses as dc
 import math
+from pathlib import Path
 
+from pydrake.common.schema import Transform
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from drawing_drake.config import (
+    DepositionConfig,
+    PlanningModelConfig,
+    ToolConfig,
+    validate_deposition,
+    validate_tool,
+    validate_wear_law,
+)
 from drawing_drake.errors import InputError
+from drawing_drake.world import WorldConfig, validate_world
 
-#: Depth (m) at which a gamma = 0, m = 5.45 tip is 0.1 mm wide, the paper's
-#: initial tip for its perpendicular pencil: d = 0.1 mm * m / 2.
-PAPER_GAMMA0_D0 = 0.1e-3 * 5.45 / 2.0
+#: Elbow up, wrist down, tool0's z at the table (rad).
+HOME = [0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0]
 
 
-@dc.dataclass(kw_only=True)
-class ToolConfig:
-    """The pencil: cone slope, tilt and the sharpened tip's depth."""
-
-    # Cone slope (rise over run of the flank), > 0; the paper's 5.45 is a
-    # 10.4 deg half-angle.
-    m: float = 5.45
-    # Pencil tilt from the paper normal (rad), 0 <= gamma < atan(m).
-    gamma: float = math.radians(50.0)
-    # Depth of the paper plane below the cone apex when sharpened (m).
-    d0: float = 1.8e-3
+def _transform(xyz, rpy_deg=(0.0, 0.0, 0.0)) -> Transform:
+    text = f"translation: {list(xyz)}\nrotation: !Rpy {{deg: {list(rpy_deg)}}}"
+    return yaml_load_typed(schema=Transform, data=text)
 
 
 @dc.dataclass(kw_only=True)
-class PlanningModelConfig:
-    """The planning model's parameter estimates (the paper's theta-hat...)."""
+class Ur5eSimDriver:
+    """The simulated UR5e: joint position control like ``servoJ``."""
 
-    # Force-map slope (N/m); negative, so that pressing in gives F > 0.
-    theta: float = -2000.0
-    # Force-map offset (N).
-    theta0: float = 0.0
-    # Wear coefficient (m of depth per N per m of travel, 1/N).
-    K_d: float = 1.0e-3
-
-
-@dc.dataclass(kw_only=True)
-class WearLawConfig:
-    """The world's wear law (DESIGN.md's ``wear_law`` effect); off = paper's.
-
-    Wear per step is K_d F_ref (F / F_ref)^n |dxy| (1 + c_v v).
-    """
-
-    # Force exponent n, > 0; 1 is the paper's linear law.
-    force_exponent: float = 1.0
-    # Force at which the law with exponent n equals the paper's (N), > 0.
-    reference_force: float = 1.0
-    # Fractional extra wear per m/s of path speed (s/m), c_v; 0 is none.
-    speed_coefficient: float = 0.0
-
-
-@dc.dataclass(kw_only=True)
-class DepositionConfig:
-    """The graphite coverage raster kept by the Deposition system."""
-
-    # Pixel size (m); 20 um puts 35 pixels across a 0.7 mm line.
-    resolution: float = 2.0e-5
-    # Covered rectangle [x_min, y_min, x_max, y_max] in the paper frame P
-    # (m). Storage is sparse: only tiles that get graphite take memory.
-    extent: list[float] = dc.field(
-        default_factory=lambda: [0.0, 0.0, 0.20, 0.15]
+    # Joint stiffness (N m/rad) per joint, shoulder pan to wrist 3.
+    kp: list[float] = dc.field(
+        default_factory=lambda: [2.0e4, 2.0e4, 1.0e4, 2.0e3, 2.0e3, 2.0e3]
     )
-    # Tile edge (pixels) of the sparse raster.
-    tile_size: int = 128
+    # Joint damping (N m s/rad).
+    kd: list[float] = dc.field(
+        default_factory=lambda: [400.0, 400.0, 200.0, 20.0, 20.0, 20.0]
+    )
 
 
-def validate_tool(tool: ToolConfig) -> None:
-    """Raise InputError naming the field when ``tool`` is not a valid tool."""
-    if not (math.isfinite(tool.m) and tool.m > 0):
-        raise InputError(f"tool.m = {tool.m!r}: must be a finite number > 0.")
-    limit = math.atan(tool.m)
-    if not (math.isfinite(tool.gamma) and 0 <= tool.gamma < limit):
-        raise InputError(
-            f"tool.gamma = {tool.gamma!r} rad: must be in [0, atan(m)) = "
-            f"[0, {limit:.6f}) rad for m = {tool.m}."
-        )
-    if not (math.isfinite(tool.d0) and tool.d0 >= 0):
-        raise InputError(f"tool.d0 = {tool.d0!r} m: must be >= 0.")
+@dc.dataclass(kw_only=True)
+class Ur5eRtdeDriver:
+    """A real UR5e over RTDE (the hardware station; not built yet)."""
+
+    # Robot controller address.
+    robot_ip: str = "192.168.1.10"
+    # Control loop rate (Hz): 500 for e-series, 125 for CB-series.
+    control_rate: float = 500.0
+    # servoJ lookahead time (s), in [0.03, 0.2].
+    lookahead_time: float = 0.1
+    # servoJ gain, in [100, 2000].
+    gain: float = 300.0
 
 
-def validate_wear_law(law: WearLawConfig) -> None:
-    """Raise InputError naming the field when ``law`` is out of range."""
-    if not (math.isfinite(law.force_exponent) and law.force_exponent > 0):
-        raise InputError(
-            f"wear_law.force_exponent = {law.force_exponent!r}: must be > 0."
-        )
-    if not (math.isfinite(law.reference_force) and law.reference_force > 0):
-        raise InputError(
-            f"wear_law.reference_force = {law.reference_force!r} N: must be "
-            "> 0."
-        )
-    if not (
-        math.isfinite(law.speed_coefficient) and law.speed_coefficient >= 0
-    ):
-        raise InputError(
-            f"wear_law.speed_coefficient = {law.speed_coefficient!r} s/m: "
-            "must be >= 0."
-        )
+@dc.dataclass(kw_only=True)
+class RobotConfig:
+    """Where the UR5e stands and how it starts."""
+
+    # URDF of the arm.
+    model: str = "package://drawing_drake/ur5e/ur5e.urdf"
+    # The controller's base frame B in the world W.
+    X_WB: Transform = dc.field(default_factory=lambda: _transform([0, 0, 0]))
+    # Joint positions at the start of a run (rad).
+    initial_position: list[float] = dc.field(default_factory=lambda: list(HOME))
 
 
-def validate_deposition(config: DepositionConfig) -> None:
-    """Raise InputError naming the field when ``config`` is out of range."""
-    if not (math.isfinite(config.resolution) and config.resolution > 0):
+@dc.dataclass(kw_only=True)
+class HolderConfig:
+    """The rigid pencil holder on tool0; it tilts the pencil by tool.gamma."""
+
+    # From tool0 along its z axis to the pencil's pivot (m).
+    mount_length: float = 0.05
+    # From the pivot along the pencil to its sharpened tip, the TCP (m).
+    pencil_length: float = 0.10
+    # Holder and pencil mass (kg).
+    mass: float = 0.3
+
+
+@dc.dataclass(kw_only=True)
+class PaperConfig:
+    """The sheet on the table."""
+
+    # Paper frame P in W: origin at the lower-left corner, z out of the
+    # paper; z = 0 in P is the nominal surface.
+    X_WP: Transform = dc.field(
+        default_factory=lambda: _transform([-0.55, -0.25, 0.0])
+    )
+    # Sheet size [along x, along y] (m).
+    size: list[float] = dc.field(default_factory=lambda: [0.20, 0.15])
+
+
+@dc.dataclass(kw_only=True)
+class MotionConfig:
+    """How a run approaches, touches down and lifts off around a plan."""
+
+    # Joint-space move from the initial position to above the first sample
+    # (s).
+    approach_time: float = 1.5
+    # Straight descent from hover to the plan's first sample (s).
+    touch_down_time: float = 0.4
+    # Straight lift to hover after the last sample (s).
+    lift_off_time: float = 0.4
+    # Height above the first and last samples to hover at (m).
+    hover_height: float = 0.01
+
+
+@dc.dataclass(kw_only=True)
+class SimulationConfig:
+    """Time steps of the simulated station."""
+
+    # MultibodyPlant step (s): a UR e-series 500 Hz loop.
+    time_step: float = 0.002
+    # ToolWear update period (s).
+    wear_period: float = 0.002
+    # Deposition update period (s).
+    deposition_period: float = 0.008
+
+
+@dc.dataclass(kw_only=True)
+class VisualizationConfig:
+    """Meshcat."""
+
+    # Meshcat publish period (s).
+    publish_period: float = 0.04
+    # Draw the deposited stroke on the paper as it appears.
+    show_stroke: bool = True
+
+
+@dc.dataclass(kw_only=True)
+class Scenario:
+    """A station run: robot, tool, paper, models, world and drivers."""
+
+    robot: RobotConfig = dc.field(default_factory=RobotConfig)
+    tool: ToolConfig = dc.field(default_factory=ToolConfig)
+    holder: HolderConfig = dc.field(default_factory=HolderConfig)
+    paper: PaperConfig = dc.field(default_factory=PaperConfig)
+    # The planning model's estimates: what the planner believes.
+    planning_model: PlanningModelConfig = dc.field(
+        default_factory=PlanningModelConfig
+    )
+    # The world's truth and effects: what the robot meets.
+    world: WorldConfig = dc.field(default_factory=WorldConfig)
+    driver: Ur5eSimDriver | Ur5eRtdeDriver = dc.field(
+        default_factory=Ur5eSimDriver
+    )
+    deposition: DepositionConfig = dc.field(default_factory=DepositionConfig)
+    motion: MotionConfig = dc.field(default_factory=MotionConfig)
+    simulation: SimulationConfig = dc.field(default_factory=SimulationConfig)
+    visualization: VisualizationConfig = dc.field(
+        default_factory=VisualizationConfig
+    )
+    # Seed of the world's noise.
+    seed: int = 0
+
+
+def LoadScenario(
+    *,
+    filename=None,
+    scenario_text: str | None = None,
+    defaults: Scenario | None = None,
+) -> Scenario:
+    """Defaults, then ``filename``, then ``scenario_text``; validated.
+
+    Raises:
+      InputError: naming the file (or the override text) and the problem.
+    """
+    result = copy.deepcopy(defaults) if defaults is not None else Scenario()
+    if filename is not None:
+        path = Path(filename)
+        try:
+            text = path.read_text()
+        except OSError as error:
+            raise InputError(
+                f"scenario {path}: cannot be read ({error.strerror})."
+            ) from None
+        result = _load(text, result, f"scenario {path}")
+    if scenario_text:
+        result = _load(scenario_text, result, "--scenario-text")
+    validate_scenario(result)
+    return result
+
+
+def _load(text: str, defaults: Scenario, source: str) -> Scenario:
+    try:
+        return yaml_load_typed(schema=Scenario, data=text, defaults=defaults)
+    except (RuntimeError, ValueError, TypeError) as error:
+        raise InputError(f"{source}: {error}") from None
+    except Exception as error:  # yaml.YAMLError and friends.
+        raise InputError(f"{source}: not valid YAML ({error}).") from None
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The scenario as YAML that ``LoadScenario`` reads back."""
+    return yaml_dump_typed(scenario)
+
+
+def validate_scenario(scenario: Scenario) -> None:
+    """Raise InputError naming the first field out of range."""
+    validate_tool(scenario.tool)
+    validate_world(scenario.world)
+    validate_deposition(scenario.deposition)
+    if scenario.world.effects.wear_law is not None:
+        validate_wear_law(scenario.world.effects.wear_law)
+    driver = scenario.driver
+    if isinstance(driver, Ur5eSimDriver):
+        for name in ("kp", "kd"):
+            gains = getattr(driver, name)
+            if len(gains) != 6 or min(gains) <= 0:
+                raise InputError(
+                    f"driver.{name} = {gains!r}: must be 6 positive gains."
+                )
+    if len(scenario.robot.initial_position) != 6:
         raise InputError(
-            f"deposition.resolution = {config.resolution!r} m: must be > 0."
+            "robot.initial_position = "
+            f"{scenario.robot.initial_position!r}: must have 6 joints (rad)."
         )
-    extent = list(config.extent)
-    if len(extent) != 4 or not all(math.isfinite(v) for v in extent):
+    holder = scenario.holder
+    for name in ("mount_length", "pencil_length", "mass"):
+        value = getattr(holder, name)
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"holder.{name} = {value!r}: must be > 0.")
+    size = scenario.paper.size
+    if len(size) != 2 or min(size) <= 0:
         raise InputError(
-            f"deposition.extent = {extent!r}: must be four finite numbers "
-            "[x_min, y_min, x_max, y_max] (m)."
+            f"paper.size = {size!r}: must be [along x, along y] > 0 (m)."
         )
-    x_min, y_min, x_max, y_max = extent
-    if not (x_max > x_min and y_max > y_min):
+    simulation = scenario.simulation
+    for name in ("time_step", "wear_period", "deposition_period"):
+        value = getattr(simulation, name)
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"simulation.{name} = {value!r}: must be > 0 s.")
+    motion = scenario.motion
+    for name in ("approach_time", "touch_down_time", "lift_off_time"):
+        value = getattr(motion, name)
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"motion.{name} = {value!r}: must be > 0 s.")
+    if not (0 < motion.hover_height < 0.2):
         raise InputError(
-            f"deposition.extent = {extent!r}: needs x_max > x_min and "
-            "y_max > y_min."
-        )
-    if not (8 <= config.tile_size <= 4096):
-        raise InputError(
-            f"deposition.tile_size = {config.tile_size!r}: must be an "
-            "integer in [8, 4096]."
+            f"motion.hover_height = {motion.hover_height!r}: must be in "
+            "(0, 0.2) m."
         )

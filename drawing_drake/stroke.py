@@ -7,22 +7,22 @@ length ``k speed dt`` (the last sample falls within one step of the path's
 end).
 """
 
-import csv
 import dataclasses as dc
-import io
 import logging
 import math
 from pathlib import Path
 
 import numpy as np
 
+from drawing_drake.csv_table import (
+    check_uniform_time,
+    format_table,
+    parse_table,
+)
 from drawing_drake.errors import StrokeFileError
 from drawing_drake.files import atomic_write_text
 
 COLUMNS = ("t", "x", "y", "width")
-
-#: Relative tolerance on a uniform time step.
-_DT_TOLERANCE = 1e-6
 
 _log = logging.getLogger(__name__)
 
@@ -113,102 +113,25 @@ def parse_reference(
     data: bytes, source: str = "<reference>"
 ) -> ReferenceStroke:
     """Parse ``reference.csv`` content; ``source`` names it in errors."""
-    if b"\x00" in data:
-        raise StrokeFileError(f"{source}: is not a CSV text file (binary).")
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as error:
-        raise StrokeFileError(
-            f"{source}: is not a CSV text file (not UTF-8 at byte "
-            f"{error.start})."
-        ) from None
-    if not text.strip():
-        raise StrokeFileError(
-            f"{source}: is empty; expected a header {','.join(COLUMNS)} and "
-            "at least two rows."
-        )
-    try:
-        rows = list(csv.reader(io.StringIO(text, newline=""), strict=True))
-    except csv.Error as error:
-        raise StrokeFileError(
-            f"{source}: is not valid CSV ({error})."
-        ) from None
-    numbered = [(n, row) for n, row in enumerate(rows, start=1) if row]
-    header_line, header = numbered[0]
-    names = [cell.strip() for cell in header]
-    _check_header(names, source, header_line)
-    order = [names.index(name) for name in COLUMNS]
-    values = []
-    for line, row in numbered[1:]:
-        if all(not cell.strip() for cell in row):
-            continue
-        if len(row) != len(names):
-            raise StrokeFileError(
-                f"{source}: line {line}: has {len(row)} cells, the header "
-                f"has {len(names)} ({','.join(names)})."
-            )
-        values.append([_number(row[i], source, line, names[i]) for i in order])
-    if len(values) < 2:
-        raise StrokeFileError(
-            f"{source}: has {len(values)} data row(s); a stroke needs at "
-            "least two."
-        )
-    lines = [line for line, row in numbered[1:] if any(c.strip() for c in row)]
-    array = np.array(values, dtype=float)
-    _check_arrays(*array.T, source=source, lines=lines)
-    _warn_if_millimetres(array[:, 3], source)
-    return ReferenceStroke(*array.T)
+    table, lines = parse_table(
+        data, COLUMNS, source=source, error=StrokeFileError, min_rows=2
+    )
+    columns = [table[name] for name in COLUMNS]
+    _check_arrays(*columns, source=source, lines=lines)
+    _warn_if_millimetres(table["width"], source)
+    return ReferenceStroke(*columns)
 
 
 def format_reference(stroke: ReferenceStroke) -> str:
     """``reference.csv`` text; floats written to round-trip exactly."""
-    lines = [",".join(COLUMNS)]
-    for row in zip(stroke.t, stroke.x, stroke.y, stroke.width, strict=True):
-        lines.append(",".join(repr(float(v)) for v in row))
-    return "\n".join(lines) + "\n"
+    return format_table(
+        {name: getattr(stroke, name) for name in COLUMNS}, COLUMNS
+    )
 
 
 def write_reference(stroke: ReferenceStroke, path) -> Path:
     """Write ``stroke`` to ``path`` atomically."""
     return atomic_write_text(path, format_reference(stroke))
-
-
-def _check_header(names, source, line) -> None:
-    duplicates = sorted({n for n in names if names.count(n) > 1})
-    if duplicates:
-        raise StrokeFileError(
-            f"{source}: line {line}: column(s) {duplicates} appear more than "
-            f"once; the header must be {','.join(COLUMNS)}."
-        )
-    missing = [name for name in COLUMNS if name not in names]
-    extra = [name for name in names if name not in COLUMNS]
-    if missing or extra:
-        parts = []
-        if missing:
-            parts.append(f"missing column(s) {missing}")
-        if extra:
-            parts.append(f"unexpected column(s) {extra}")
-        raise StrokeFileError(
-            f"{source}: line {line}: {' and '.join(parts)}; the header must "
-            f"be {','.join(COLUMNS)} (SI units, frame P)."
-        )
-
-
-def _number(cell: str, source, line, column) -> float:
-    text = cell.strip()
-    try:
-        value = float(text)
-    except ValueError:
-        raise StrokeFileError(
-            f"{source}: line {line}, column '{column}': {text!r} is not a "
-            "number."
-        ) from None
-    if not math.isfinite(value):
-        raise StrokeFileError(
-            f"{source}: line {line}, column '{column}': {text!r} is not a "
-            "finite number."
-        )
-    return value
 
 
 def _check_arrays(t, x, y, width, *, source, lines=None) -> None:
@@ -238,24 +161,7 @@ def _check_arrays(t, x, y, width, *, source, lines=None) -> None:
             f"{where(i, 'width')}: {float(width[i])!r} is negative; widths "
             "must be >= 0 m."
         )
-    steps = np.diff(t)
-    back = np.flatnonzero(steps <= 0)
-    if back.size:
-        i = int(back[0]) + 1
-        raise StrokeFileError(
-            f"{where(i, 't')}: {float(t[i])!r} does not increase on the "
-            f"previous t {float(t[i - 1])!r}; t must increase by a uniform "
-            "step."
-        )
-    dt = float(steps[0])
-    off = np.flatnonzero(np.abs(steps - dt) > _DT_TOLERANCE * dt)
-    if off.size:
-        i = int(off[0]) + 1
-        raise StrokeFileError(
-            f"{where(i, 't')}: step {float(steps[i - 1])!r} s differs from "
-            f"the first step {dt!r} s; t must be uniform (to "
-            f"{_DT_TOLERANCE:g} of dt)."
-        )
+    check_uniform_time(t, where=where, error=StrokeFileError)
 
 
 def _warn_if_millimetres(width, source) -> None:

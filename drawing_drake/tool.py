@@ -35,7 +35,7 @@ everywhere. ``max()`` under-reads the exact extent by up to sqrt(2), at
 Parameter consistency. The paper's numbers do not fit its own formulas: with
 m = 5.45 and gamma = 0 a 0.1 mm tip needs d = 0.2725 mm (not 0.1 mm), and a
 1.0 mm line at gamma = 50 deg needs d >= 1.668 mm. The defaults this package
-uses instead are in ``drawing_drake.scenario`` and docs/model.md.
+uses instead are in ``drawing_drake.config`` and docs/model.md.
 """
 
 import functools

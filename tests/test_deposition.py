@@ -10,8 +10,8 @@ from pydrake.systems.primitives import Demultiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drawing_drake import tool
+from drawing_drake.config import DepositionConfig
 from drawing_drake.errors import InputError
-from drawing_drake.scenario import DepositionConfig
 from drawing_drake.systems import Deposition
 
 DT = 0.008

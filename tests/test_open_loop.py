@@ -10,12 +10,12 @@ from pydrake.common.yaml import yaml_load
 
 from drawing_drake import tool
 from drawing_drake.cli import main
+from drawing_drake.config import PlanningModelConfig, ToolConfig
 from drawing_drake.errors import InputError
 from drawing_drake.experiments.open_loop import (
     fixed_psi_for_width,
     run_open_loop,
 )
-from drawing_drake.scenario import PlanningModelConfig, ToolConfig
 from drawing_drake.stroke import paper_stroke
 
 

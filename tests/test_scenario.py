@@ -7,8 +7,7 @@ import pytest
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from drawing_drake import tool
-from drawing_drake.errors import InputError
-from drawing_drake.scenario import (
+from drawing_drake.config import (
     PAPER_GAMMA0_D0,
     DepositionConfig,
     PlanningModelConfig,
@@ -17,6 +16,7 @@ from drawing_drake.scenario import (
     validate_deposition,
     validate_tool,
 )
+from drawing_drake.errors import InputError
 
 CONFIGS = [
     ToolConfig(m=4.0, gamma=0.2, d0=1e-3),

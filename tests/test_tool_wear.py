@@ -9,8 +9,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from drawing_drake.config import ToolConfig, WearLawConfig
 from drawing_drake.errors import InputError
-from drawing_drake.scenario import ToolConfig, WearLawConfig
 from drawing_drake.systems import ToolWear
 
 TOOL = ToolConfig(m=5.45, gamma=math.radians(50.0), d0=1.8e-3)

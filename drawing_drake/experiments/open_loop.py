@@ -22,18 +22,18 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drawing_drake import tool
 from drawing_drake.canvas import canvas_image, cross_section_widths
-from drawing_drake.errors import InputError
-from drawing_drake.files import (
-    AtomicDirectory,
-    atomic_write_bytes,
-    atomic_write_text,
-)
-from drawing_drake.scenario import (
+from drawing_drake.config import (
     DepositionConfig,
     PlanningModelConfig,
     ToolConfig,
     WearLawConfig,
     validate_tool,
+)
+from drawing_drake.errors import InputError
+from drawing_drake.files import (
+    AtomicDirectory,
+    atomic_write_bytes,
+    atomic_write_text,
 )
 from drawing_drake.stroke import ReferenceStroke, format_reference
 from drawing_drake.systems import Deposition, ToolWear

@@ -8,8 +8,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from drawing_drake.canvas import CoverageCanvas
+from drawing_drake.config import DepositionConfig, validate_deposition
 from drawing_drake.errors import InputError
-from drawing_drake.scenario import DepositionConfig, validate_deposition
 
 # Discrete state layout: the pose, axes and contact of the last update.
 _X, _Y, _HEADING, _ALPHA, _BETA, _CONTACT, _HAS_PREVIOUS = range(7)

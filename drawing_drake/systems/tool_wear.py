@@ -6,13 +6,13 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drawing_drake import tool
-from drawing_drake.errors import InputError
-from drawing_drake.scenario import (
+from drawing_drake.config import (
     ToolConfig,
     WearLawConfig,
     validate_tool,
     validate_wear_law,
 )
+from drawing_drake.errors import InputError
 
 #: Width laws the ``width`` output can follow.
 WIDTH_LAWS = ("paper", "swept")

@@ -1,0 +1,1 @@
+"""Planning: strokes to Cartesian plans to UR5e joint trajectories."""

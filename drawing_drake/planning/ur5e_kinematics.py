@@ -1,0 +1,134 @@
+"""UR5e kinematics from Universal Robots' DH table, in numpy.
+
+``forward_kinematics(q)`` is X_B_tool0, the pose a UR controller reports
+for a zero TCP offset; the authored model in models/ur5e matches it (see
+tests/test_models.py). ``solve_ik`` finds joints for a tool0 pose by damped
+least squares from a seed, which keeps a trajectory on one IK branch.
+"""
+
+import math
+
+import numpy as np
+
+from drawing_drake.errors import InputError
+
+#: UR5e standard DH parameters: d, a, alpha (m, m, rad).
+DH_D = np.array([0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996])
+DH_A = np.array([0.0, -0.425, -0.3922, 0.0, 0.0, 0.0])
+DH_ALPHA = np.array([math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0])
+
+JOINT_NAMES = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
+#: Joint position limits (rad) and speed limits (rad/s), UR5e data sheet.
+POSITION_LIMIT = 2 * math.pi
+VELOCITY_LIMIT = math.pi
+
+#: Elbow up, wrist down: tool0's z points at the table.
+HOME = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0])
+
+
+def _dh(theta, d, a, alpha):
+    ct, st = math.cos(theta), math.sin(theta)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def frames(q) -> list[np.ndarray]:
+    """X_B_Fi, i = 0..6, of the DH frames (4x4), F6 = tool0."""
+    out = [np.eye(4)]
+    for i in range(6):
+        out.append(out[-1] @ _dh(q[i], DH_D[i], DH_A[i], DH_ALPHA[i]))
+    return out
+
+
+def forward_kinematics(q) -> np.ndarray:
+    """X_B_tool0 (4x4) for joint positions ``q`` (rad)."""
+    return frames(q)[-1]
+
+
+def jacobian(q) -> np.ndarray:
+    """Geometric Jacobian (6x6) of tool0 in B: rows [w; v] (rad/s; m/s)."""
+    poses = frames(q)
+    tip = poses[-1][:3, 3]
+    J = np.zeros((6, 6))
+    for i in range(6):
+        axis = poses[i][:3, 2]
+        J[:3, i] = axis
+        J[3:, i] = np.cross(axis, tip - poses[i][:3, 3])
+    return J
+
+
+def pose_error(X_target, X) -> np.ndarray:
+    """[rotation vector; translation] (rad; m) taking X to X_target, in B."""
+    R = X_target[:3, :3] @ X[:3, :3].T
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(R) - 1) / 2)))
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if angle < 1e-9:
+        rotation = 0.5 * axis
+    elif math.pi - angle < 1e-6:
+        # Near pi the skew part vanishes; take the axis from R + I.
+        column = np.argmax(np.diag(R))
+        v = (R + np.eye(3))[:, column]
+        rotation = angle * v / np.linalg.norm(v)
+    else:
+        rotation = angle * axis / (2 * math.sin(angle))
+    return np.concatenate([rotation, X_target[:3, 3] - X[:3, 3]])
+
+
+def solve_ik(
+    X_B_tool0_target,
+    q_seed,
+    *,
+    tolerance: float = 1e-10,
+    max_iterations: int = 100,
+):
+    """Joint positions reaching ``X_B_tool0_target``, from ``q_seed``.
+
+    Damped least squares; the damping grows near singularities. Returns
+    ``(q, error)`` with ``error`` the remaining pose error norm (rad and m
+    together); the caller decides whether it is reached.
+    """
+    q = np.array(q_seed, dtype=float)
+    damping = 1e-6
+    error = pose_error(X_B_tool0_target, forward_kinematics(q))
+    norm = float(np.linalg.norm(error))
+    for _ in range(max_iterations):
+        if norm < tolerance:
+            break
+        J = jacobian(q)
+        step = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), error)
+        candidate = q + step
+        new_error = pose_error(X_B_tool0_target, forward_kinematics(candidate))
+        new_norm = float(np.linalg.norm(new_error))
+        if new_norm < norm:
+            q, error, norm = candidate, new_error, new_norm
+            damping = max(damping / 10, 1e-9)
+        else:
+            damping *= 10
+            if damping > 1e3:
+                break
+    return q, norm
+
+
+def check_joint_limits(q, where: str) -> None:
+    """Raise InputError naming ``where`` if ``q`` is outside the limits."""
+    bad = np.flatnonzero(np.abs(q) > POSITION_LIMIT)
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"{where}: {JOINT_NAMES[i]} = {q[i]:.4f} rad is outside the UR5e "
+            f"limit +-{POSITION_LIMIT:.4f} rad."
+        )

@@ -1,0 +1,301 @@
+"""The world's truth: force law, paper surface and the effects on them.
+
+The simulated world (DESIGN.md) meets the pencil with *true* parameters and
+optional *effects* the planning model lacks. Their configuration and pure
+functions live here, written once: the station uses them to simulate, and the
+diagnosis will use them as candidate augmentations of the model. Effect field
+names are DESIGN.md's effect names; each is off (None) by default.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from drawing_drake.config import WearLawConfig
+from drawing_drake.errors import InputError
+
+
+@dc.dataclass(kw_only=True)
+class Bump:
+    """A Gaussian bump (or dip) in the paper surface."""
+
+    # Centre [x, y] in the paper frame P (m).
+    center: list[float] = dc.field(default_factory=lambda: [0.1, 0.075])
+    # Standard deviation of the Gaussian (m), > 0.
+    radius: float = 0.01
+    # Peak height (m); negative for a dip.
+    height: float = 0.2e-3
+
+
+@dc.dataclass(kw_only=True)
+class SurfaceHeight:
+    """``surface_height``: the paper is not flat.
+
+    z_surface(x, y) = slope . (p - origin) + curvature / 2 |p - origin|^2
+    + sum of bumps, in P (m).
+    """
+
+    # Surface slope [dz/dx, dz/dy] (dimensionless): a tilted table.
+    slope: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    # Point [x, y] in P (m) where slope and curvature add no height.
+    origin: list[float] = dc.field(default_factory=lambda: [0.1, 0.075])
+    # Curvature (1/m) of a bowl (> 0) or dome (< 0): a warped sheet.
+    curvature: float = 0.0
+    # Local bumps.
+    bumps: list[Bump] = dc.field(default_factory=list)
+
+
+@dc.dataclass(kw_only=True)
+class Stiffening:
+    """Force grows faster than linearly in penetration.
+
+    F = theta0 - theta delta_r (delta / delta_r)^exponent.
+    """
+
+    # Exponent (> 1 stiffens).
+    exponent: float = 1.5
+    # Penetration at which the law equals the linear one (m), > 0.
+    reference_depth: float = 0.75e-3
+
+
+@dc.dataclass(kw_only=True)
+class Saturating:
+    """Force levels off: F = F_max tanh(F_linear / F_max)."""
+
+    # The force the law approaches (N), > 0.
+    max_force: float = 2.0
+
+
+@dc.dataclass(kw_only=True)
+class TrackingLag:
+    """``tracking_lag``: the arm follows its commands late and softly."""
+
+    # Scale on the driver's joint gains, in (0, 1].
+    gain_scale: float = 1.0
+    # Command latency (s), >= 0; rounded to whole control steps.
+    latency: float = 0.0
+
+
+@dc.dataclass(kw_only=True)
+class TipOffset:
+    """``tip_offset``: the sharpened tip is not the d0 the logs state."""
+
+    # True initial depth minus the nominal d0 (m).
+    offset: float = 0.1e-3
+
+
+@dc.dataclass(kw_only=True)
+class WorldEffects:
+    """The effects of DESIGN.md's table that live in the station.
+
+    ``ellipse_projection`` needs no entry: the world always deposits the true
+    swept ellipse.
+    """
+
+    surface_height: SurfaceHeight | None = None
+    force_nonlinearity: Stiffening | Saturating | None = None
+    wear_law: WearLawConfig | None = None
+    tracking_lag: TrackingLag | None = None
+    tip_offset: TipOffset | None = None
+
+
+@dc.dataclass(kw_only=True)
+class ForceSensorConfig:
+    """The simulated wrist force/torque sensor."""
+
+    # White noise standard deviation per force axis (N) and per torque axis
+    # (N m).
+    force_noise: float = 0.03
+    torque_noise: float = 0.003
+    # Constant bias added to [Fx, Fy, Fz, Tx, Ty, Tz] (N, N m).
+    bias: list[float] = dc.field(default_factory=lambda: [0.0] * 6)
+    # Sample period (s); the UR e-series streams at 500 Hz.
+    period: float = 0.002
+
+
+@dc.dataclass(kw_only=True)
+class WorldConfig:
+    """What the robot really meets; the planner never reads this."""
+
+    # True force-map slope (N/m, < 0) and offset (N): in contact,
+    # F = theta (z - z_surface) + theta0, clipped at 0.
+    theta: float = -2000.0
+    theta0: float = 0.0
+    # Contact damping (N s/m) against the normal speed while in contact.
+    contact_damping: float = 20.0
+    # True wear coefficient (1/N).
+    K_d: float = 1.0e-3
+    force_sensor: ForceSensorConfig = dc.field(
+        default_factory=ForceSensorConfig
+    )
+    effects: WorldEffects = dc.field(default_factory=WorldEffects)
+
+
+# --- The world's functions --------------------------------------------------
+
+
+def surface_height(x, y, effect: SurfaceHeight | None):
+    """Paper surface height z (m) in P at (x, y) (m); 0 when flat."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if effect is None:
+        return np.zeros(np.broadcast(x, y).shape)
+    dx, dy = x - effect.origin[0], y - effect.origin[1]
+    z = effect.slope[0] * dx + effect.slope[1] * dy
+    z = z + 0.5 * effect.curvature * (dx * dx + dy * dy)
+    for bump in effect.bumps:
+        r2 = (x - bump.center[0]) ** 2 + (y - bump.center[1]) ** 2
+        z = z + bump.height * np.exp(-0.5 * r2 / bump.radius**2)
+    return z
+
+
+def normal_force(penetration, theta, theta0, nonlinearity=None):
+    """True normal force (N) for ``penetration`` = z_surface - z (m).
+
+    Zero out of contact (penetration <= 0) and never negative.
+    """
+    delta = np.asarray(penetration, dtype=float)
+    inside = delta > 0
+    depth = np.where(inside, delta, 0.0)
+    if isinstance(nonlinearity, Stiffening):
+        r = nonlinearity.reference_depth
+        force = theta0 - theta * r * (depth / r) ** nonlinearity.exponent
+    else:
+        force = theta0 - theta * depth
+        if isinstance(nonlinearity, Saturating):
+            cap = nonlinearity.max_force
+            force = cap * np.tanh(force / cap)
+    return np.where(inside, np.maximum(force, 0.0), 0.0)
+
+
+def validate_world(world: WorldConfig) -> None:
+    """Raise InputError naming the field of the first out-of-range value."""
+
+    def need(ok, field, value, valid):
+        if not ok:
+            raise InputError(f"world.{field} = {value!r}: {valid}.")
+
+    need(
+        math.isfinite(world.theta) and world.theta < 0,
+        "theta",
+        world.theta,
+        "must be < 0 N/m (pressing in gives a positive force)",
+    )
+    need(math.isfinite(world.theta0), "theta0", world.theta0, "must be finite")
+    need(
+        world.contact_damping >= 0,
+        "contact_damping",
+        world.contact_damping,
+        "must be >= 0 N s/m",
+    )
+    need(world.K_d >= 0, "K_d", world.K_d, "must be >= 0 1/N")
+    sensor = world.force_sensor
+    need(
+        sensor.force_noise >= 0,
+        "force_sensor.force_noise",
+        sensor.force_noise,
+        "must be >= 0 N",
+    )
+    need(
+        sensor.torque_noise >= 0,
+        "force_sensor.torque_noise",
+        sensor.torque_noise,
+        "must be >= 0 N m",
+    )
+    need(
+        len(sensor.bias) == 6,
+        "force_sensor.bias",
+        sensor.bias,
+        "must have 6 entries [Fx, Fy, Fz, Tx, Ty, Tz]",
+    )
+    need(
+        sensor.period > 0, "force_sensor.period", sensor.period, "must be > 0 s"
+    )
+    effects = world.effects
+    surface = effects.surface_height
+    if surface is not None:
+        need(
+            len(surface.slope) == 2,
+            "effects.surface_height.slope",
+            surface.slope,
+            "must be [dz/dx, dz/dy]",
+        )
+        need(
+            max(abs(v) for v in surface.slope) < 0.2,
+            "effects.surface_height.slope",
+            surface.slope,
+            "must be under 0.2 in each direction (11 deg)",
+        )
+        need(
+            len(surface.origin) == 2,
+            "effects.surface_height.origin",
+            surface.origin,
+            "must be [x, y] in P (m)",
+        )
+        need(
+            abs(surface.curvature) < 10.0,
+            "effects.surface_height.curvature",
+            surface.curvature,
+            "must be within +-10 1/m",
+        )
+        for i, bump in enumerate(surface.bumps):
+            name = f"effects.surface_height.bumps[{i}]"
+            need(
+                bump.radius > 0, f"{name}.radius", bump.radius, "must be > 0 m"
+            )
+            need(
+                abs(bump.height) < 5e-3,
+                f"{name}.height",
+                bump.height,
+                "must be within +-5 mm",
+            )
+            need(
+                len(bump.center) == 2,
+                f"{name}.center",
+                bump.center,
+                "must be [x, y] in P (m)",
+            )
+    law = effects.force_nonlinearity
+    if isinstance(law, Stiffening):
+        need(
+            0.5 <= law.exponent <= 4.0,
+            "effects.force_nonlinearity.exponent",
+            law.exponent,
+            "must be in [0.5, 4]",
+        )
+        need(
+            law.reference_depth > 0,
+            "effects.force_nonlinearity.reference_depth",
+            law.reference_depth,
+            "must be > 0 m",
+        )
+    if isinstance(law, Saturating):
+        need(
+            law.max_force > 0,
+            "effects.force_nonlinearity.max_force",
+            law.max_force,
+            "must be > 0 N",
+        )
+    lag = effects.tracking_lag
+    if lag is not None:
+        need(
+            0 < lag.gain_scale <= 1,
+            "effects.tracking_lag.gain_scale",
+            lag.gain_scale,
+            "must be in (0, 1]",
+        )
+        need(
+            0 <= lag.latency <= 0.5,
+            "effects.tracking_lag.latency",
+            lag.latency,
+            "must be in [0, 0.5] s",
+        )
+    offset = effects.tip_offset
+    if offset is not None:
+        need(
+            abs(offset.offset) < 5e-3,
+            "effects.tip_offset.offset",
+            offset.offset,
+            "must be within +-5 mm",
+        )
