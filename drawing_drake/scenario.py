@@ -121,8 +121,9 @@ class SimulationConfig:
 
     # MultibodyPlant step (s): a UR e-series 500 Hz loop.
     time_step: float = 0.002
-    # ToolWear update period (s).
-    wear_period: float = 0.002
+    # ToolWear update period (s), of the world's tip and of the estimate;
+    # the planning model's dt, so both wear as the model discretizes it.
+    wear_period: float = 0.008
     # Deposition update period (s).
     deposition_period: float = 0.008
 

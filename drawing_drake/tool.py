@@ -39,6 +39,7 @@ uses instead are in ``drawing_drake.config`` and docs/model.md.
 """
 
 import functools
+import math
 import numbers
 
 import numpy as np
@@ -47,9 +48,12 @@ import pydrake.math as drake_math
 # --- Type dispatch --------------------------------------------------------
 
 
+_FAST = (float, int)
+
+
 def _is_numeric(value) -> bool:
     """True for Python numbers and numpy arrays of a real number dtype."""
-    if isinstance(value, numbers.Real):
+    if type(value) in _FAST or isinstance(value, numbers.Real):
         return True
     if isinstance(value, np.ndarray):
         return value.dtype.kind in "biuf"
@@ -77,7 +81,7 @@ def _any_scalar_type(function):
     @functools.wraps(function)
     def wrapper(*args, **kwargs):
         values = list(args) + list(kwargs.values())
-        if all(_is_numeric(value) for value in values):
+        if all(type(v) in _FAST or _is_numeric(v) for v in values):
             return function(*args, **kwargs)
         with np.errstate(all="ignore"):
             return function(*args, **kwargs)
@@ -85,28 +89,50 @@ def _any_scalar_type(function):
     return wrapper
 
 
-def _check(name: str, value, ok, valid: str) -> None:
-    """Raise a ValueError naming ``name`` unless ``ok(value)`` holds.
+def _require(name, value, *, unit="", at_least=None, above=None, below=None):
+    """Raise a ValueError naming ``name`` unless ``value`` is in range.
 
-    Only numeric values are checked; AutoDiff and symbolic values pass.
+    The range is: finite, and ``>= at_least``, ``> above``, ``< below`` for
+    those given. Only numeric values are checked; AutoDiff and symbolic
+    values pass.
     """
-    if not _is_numeric(value):
+    if type(value) in _FAST:
+        ok = math.isfinite(value)
+        ok = ok and (at_least is None or value >= at_least)
+        ok = ok and (above is None or value > above)
+        ok = ok and (below is None or value < below)
+        if ok:
+            return
+        shown = value
+    elif _is_numeric(value):
+        array = np.asarray(value, dtype=float)
+        ok = np.isfinite(array)
+        if at_least is not None:
+            ok &= array >= at_least
+        if above is not None:
+            ok &= array > above
+        if below is not None:
+            ok &= array < below
+        if np.all(ok):
+            return
+        shown = float(array[~ok].flat[0]) if array.ndim else float(array)
+    else:
         return
-    array = np.asarray(value, dtype=float)
-    bad = ~np.asarray(ok(array))
-    if np.any(bad):
-        shown = array[bad].flat[0] if array.ndim else float(array)
-        raise ValueError(f"{name} = {shown!r} is out of range: {name} {valid}.")
+    bounds = [
+        f"{op} {bound:.6g}"
+        for op, bound in ((">=", at_least), (">", above), ("<", below))
+        if bound is not None
+    ]
+    valid = " and ".join(bounds) if bounds else "finite"
+    suffix = f" {unit}" if unit else ""
+    raise ValueError(
+        f"{name} = {shown!r} is out of range: {name} must be {valid}{suffix}."
+    )
 
 
 def _check_section(m, gamma) -> None:
-    _check("m", m, lambda v: np.isfinite(v) & (v > 0), "must be > 0")
-    _check(
-        "gamma",
-        gamma,
-        lambda v: np.isfinite(v) & (v >= 0) & (v < np.pi / 2),
-        "must be in [0, pi/2) rad",
-    )
+    _require("m", m, above=0)
+    _require("gamma", gamma, unit="rad", at_least=0, below=np.pi / 2)
     if _is_numeric(m) and _is_numeric(gamma):
         a = np.tan(np.asarray(gamma, dtype=float))
         if np.any(np.abs(a) >= m):
@@ -136,7 +162,7 @@ def ellipse_axes(d, m, gamma):
       (alpha, beta): the major axis (along the tilt direction) and the minor
       axis, full lengths in m. Equal when gamma = 0.
     """
-    _check("d", d, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0 m")
+    _require("d", d, unit="m", at_least=0)
     _check_section(m, gamma)
     a = np.tan(gamma)
     denominator = m * m - a * a
@@ -152,7 +178,7 @@ def depth_for_axes(alpha, m, gamma):
     The inverse of ``ellipse_axes`` for its first output; at gamma = 0 both
     axes are equal, so this is also the depth for a given tip diameter.
     """
-    _check("alpha", alpha, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0")
+    _require("alpha", alpha, unit="m", at_least=0)
     _check_section(m, gamma)
     a = np.tan(gamma)
     return alpha * (m * m - a * a) / (2.0 * m * np.sqrt(1.0 + a * a))
@@ -229,36 +255,19 @@ def wear_step(
       speed: path speed v during the step (m/s), >= 0.
       speed_coefficient: c_v (s/m): fractional extra wear per m/s of speed.
     """
-    _check("d", d, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0 m")
-    _check(
-        "force", force, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0 N"
-    )
-    _check(
-        "distance",
-        distance,
-        lambda v: np.isfinite(v) & (v >= 0),
-        "must be >= 0 m",
-    )
-    _check("K_d", K_d, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0 1/N")
-    _check(
-        "force_exponent",
-        force_exponent,
-        lambda v: np.isfinite(v) & (v > 0),
-        "must be > 0",
-    )
-    _check(
-        "reference_force",
-        reference_force,
-        lambda v: np.isfinite(v) & (v > 0),
-        "must be > 0 N",
-    )
-    _check("speed", speed, lambda v: np.isfinite(v) & (v >= 0), "must be >= 0")
-    if _is_numeric(force_exponent) and np.all(force_exponent == 1.0):
+    _require("d", d, unit="m", at_least=0)
+    _require("force", force, unit="N", at_least=0)
+    _require("distance", distance, unit="m", at_least=0)
+    _require("K_d", K_d, unit="1/N", at_least=0)
+    _require("force_exponent", force_exponent, above=0)
+    _require("reference_force", reference_force, unit="N", above=0)
+    _require("speed", speed, unit="m/s", at_least=0)
+    if type(force_exponent) in _FAST and force_exponent == 1.0:
         increment = K_d * force * distance
     else:
         scaled = (force / reference_force) ** force_exponent
         increment = K_d * reference_force * scaled * distance
-    if not (_is_numeric(speed_coefficient) and np.all(speed_coefficient == 0)):
+    if not (type(speed_coefficient) in _FAST and speed_coefficient == 0):
         increment = increment * (1.0 + speed_coefficient * speed)
     return d + increment
 

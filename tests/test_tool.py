@@ -123,7 +123,7 @@ def test_major_axis_heading_is_perpendicular_to_minor_axis():
     [
         (lambda: tool.ellipse_axes(-1e-3, M, 0.0), "d = -0.001"),
         (lambda: tool.ellipse_axes(1e-3, M, -0.1), "gamma"),
-        (lambda: tool.ellipse_axes(1e-3, M, 1.6), "[0, pi/2)"),
+        (lambda: tool.ellipse_axes(1e-3, M, 1.6), "< 1.5708 rad"),
         (lambda: tool.ellipse_axes(1e-3, 0.0, 0.0), "m = 0.0"),
         (lambda: tool.ellipse_axes(1e-3, 1.0, math.radians(46)), "atan(m)"),
         (lambda: tool.wear_step(1e-3, -1.0, 1e-3, 1e-3), "force = -1.0"),

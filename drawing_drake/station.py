@@ -1,0 +1,437 @@
+"""MakeDrawingStation: the simulated drawing station as one Drake Diagram.
+
+A UR5e under joint position control (finite gains, like ``servoJ``; its
+weight compensated exactly, as the UR controller does with its model), a
+rigid holder tilting a pencil by gamma, and a sheet of paper on a table that
+pushes back on the pencil by the world's force law. A wrist
+force/torque sensor and the TCP pose are reported as a UR controller would.
+The world's ``ToolWear`` and ``Deposition`` lay graphite; a second
+``ToolWear`` with the planning model's parameters estimates the tip from the
+measured signals, as the hardware station does. Ports are named as
+DESIGN.md lays out; the ``world.*`` ports are the simulated truth and exist
+only here.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+from pydrake.common import MemoryFile
+from pydrake.geometry import (
+    Box,
+    CollisionFilterDeclaration,
+    Cylinder,
+    GeometrySet,
+    InMemoryMesh,
+    Mesh,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Role,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import FixedOffsetFrame, PdControllerGains
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    DiscreteTimeDelay,
+    Multiplexer,
+    StateInterpolatorWithDiscreteDerivative,
+)
+
+from drawing_drake import frames
+from drawing_drake.errors import InputError
+from drawing_drake.scenario import Scenario, Ur5eRtdeDriver, validate_scenario
+from drawing_drake.systems import Deposition, ToolWear
+from drawing_drake.systems.paper_contact import PaperContact
+from drawing_drake.systems.sensors import (
+    MeasuredTip,
+    TcpPoseSensor,
+    WristForceSensor,
+)
+from drawing_drake.systems.stroke_visualizer import StrokeVisualizer
+
+MODELS = Path(__file__).resolve().parent.parent / "models"
+
+# Ports of both stations.
+POSITION_COMMANDED = "ur5e.position_commanded"
+POSITION_MEASURED = "ur5e.position_measured"
+VELOCITY_ESTIMATED = "ur5e.velocity_estimated"
+TCP_POSE_MEASURED = "ur5e.tcp_pose_measured"
+TCP_FORCE_MEASURED = "ur5e.tcp_force_measured"
+TIP_STATE_ESTIMATED = "tool.tip_state_estimated"
+STATION_PORTS = (
+    POSITION_COMMANDED,
+    POSITION_MEASURED,
+    VELOCITY_ESTIMATED,
+    TCP_POSE_MEASURED,
+    TCP_FORCE_MEASURED,
+    TIP_STATE_ESTIMATED,
+)
+# The simulated world's truth; the simulated station only.
+WORLD_CONTACT_FORCE = "world.contact_force"
+WORLD_IN_CONTACT = "world.in_contact"
+WORLD_TIP_POSITION = "world.tip_position"
+WORLD_TIP_STATE = "world.tip_state"
+WORLD_COVERAGE = "world.coverage"
+
+PENCIL_RADIUS = 0.0035  # m; a hexagonal pencil is about 7 mm across.
+
+
+def parser_for(plant) -> Parser:
+    """A Parser that knows the ``drawing_drake`` package of models/."""
+    parser = Parser(plant)
+    parser.package_map().Add("drawing_drake", str(MODELS))
+    return parser
+
+
+def add_ur5e_with_pencil(plant: MultibodyPlant, scenario: Scenario):
+    """Add the arm, welded at X_WB, and the pencil holder on tool0.
+
+    Returns (model instance, TCP frame).
+    """
+    (instance,) = parser_for(plant).AddModels(url=scenario.robot.model)
+    # The URDF's base is base_link turned by pi about z; weld base_link so
+    # that base lands at X_WB.
+    X_WB = scenario.robot.X_WB.GetDeterministicValue()
+    X_BaseLink_Base = RigidTransform(RotationMatrix.MakeZRotation(math.pi))
+    plant.WeldFrames(
+        plant.world_frame(),
+        plant.GetFrameByName("base_link", instance),
+        X_WB @ X_BaseLink_Base.inverse(),
+    )
+
+    holder = scenario.holder
+    tool = scenario.tool
+    tool0 = plant.GetFrameByName("tool0", instance)
+    body = plant.AddRigidBody(
+        "pencil_holder",
+        instance,
+        _holder_inertia(holder.mass, holder.mount_length),
+    )
+    plant.WeldFrames(tool0, body.body_frame(), RigidTransform())
+    X_tool0_T = frames.X_tool0_tcp(
+        tool.gamma, holder.mount_length, holder.pencil_length
+    )
+    tcp = plant.AddFrame(FixedOffsetFrame("tcp", body.body_frame(), X_tool0_T))
+    return instance, tcp
+
+
+def _holder_inertia(mass, length):
+    from pydrake.multibody.tree import SpatialInertia
+
+    return SpatialInertia.SolidCylinderWithMass(
+        mass, 0.03, length, [0.0, 0.0, 1.0]
+    )
+
+
+def _cone_obj(slope: float, length: float) -> str:
+    """A cone with its apex at the origin, opening along +z by ``slope``."""
+    sides = 24
+    radius = length / slope
+    lines = ["v 0 0 0"]
+    for k in range(sides):
+        a = 2 * math.pi * k / sides
+        lines.append(
+            f"v {radius * math.cos(a)!r} {radius * math.sin(a)!r} {length!r}"
+        )
+    lines.append(f"v 0 0 {length!r}")
+    for k in range(sides):
+        i, j = 2 + k, 2 + (k + 1) % sides
+        lines.append(f"f 1 {j} {i}")
+        lines.append(f"f {sides + 2} {i} {j}")
+    return "\n".join(lines) + "\n"
+
+
+def _register_pencil_visuals(plant, scenario, tcp) -> None:
+    """Holder block, pencil shaft and conical tip, as visual geometry."""
+    body = tcp.body()
+    holder, tool = scenario.holder, scenario.tool
+    dark, wood = [0.2, 0.2, 0.22, 1.0], [0.93, 0.75, 0.35, 1.0]
+    plant.RegisterVisualGeometry(
+        body,
+        RigidTransform([0, 0, holder.mount_length / 2]),
+        Box(0.05, 0.05, holder.mount_length),
+        "holder",
+        dark,
+    )
+    # In the TCP frame the pencil runs back up its -z axis from the tip.
+    X_BodyT = tcp.GetFixedPoseInBodyFrame()
+    cone_length = PENCIL_RADIUS * tool.m
+    cone = Mesh(
+        InMemoryMesh(
+            mesh_file=MemoryFile(
+                _cone_obj(tool.m, cone_length), ".obj", "tip.obj"
+            )
+        ),
+        1.0,
+    )
+    # Apex at the tip, opening back up the pencil (-z of T).
+    X_T_cone = RigidTransform(RotationMatrix.MakeXRotation(math.pi))
+    plant.RegisterVisualGeometry(
+        body, X_BodyT @ X_T_cone, cone, "pencil_tip", [0.25, 0.25, 0.27, 1.0]
+    )
+    shaft = holder.pencil_length - cone_length
+    plant.RegisterVisualGeometry(
+        body,
+        X_BodyT @ RigidTransform([0.0, 0.0, -(cone_length + shaft / 2)]),
+        Cylinder(PENCIL_RADIUS, shaft),
+        "pencil_shaft",
+        wood,
+    )
+
+
+def _add_table_and_paper(plant, scenario) -> RigidTransform:
+    parser_for(plant).AddModels(url="package://drawing_drake/table/table.sdf")
+    X_WP = scenario.paper.X_WP.GetDeterministicValue()
+    width, height = scenario.paper.size
+    thickness = 1e-4
+    centre = X_WP @ RigidTransform([width / 2, height / 2, -thickness / 2])
+    plant.RegisterVisualGeometry(
+        plant.world_body(),
+        centre,
+        Box(width, height, thickness),
+        "paper_visual",
+        [0.98, 0.98, 0.96, 1.0],
+    )
+    return X_WP
+
+
+def _gains(scenario):
+    driver = scenario.driver
+    scale = 1.0
+    lag = scenario.world.effects.tracking_lag
+    if lag is not None:
+        scale = lag.gain_scale
+    return np.asarray(driver.kp) * scale, np.asarray(driver.kd) * math.sqrt(
+        scale
+    )
+
+
+def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
+    """The station Diagram: simulated, or (``hardware=True``) the real robot.
+
+    Args:
+      scenario: the run's configuration (validated here).
+      meshcat: a ``pydrake.geometry.Meshcat`` to draw in, or None.
+      hardware: build the hardware-interface diagram instead.
+
+    Raises:
+      InputError: for an invalid scenario, or for a hardware request: the
+        hardware-interface station is not built yet.
+    """
+    validate_scenario(scenario)
+    if hardware or isinstance(scenario.driver, Ur5eRtdeDriver):
+        raise InputError(
+            "the hardware-interface station (hardware=True, driver "
+            "!Ur5eRtdeDriver) is not available yet; use !Ur5eSimDriver."
+        )
+    builder = DiagramBuilder()
+    step = scenario.simulation.time_step
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(
+            time_step=step, discrete_contact_approximation="sap"
+        ),
+        builder,
+    )
+    plant.set_name("plant")
+    ur5e, tcp = add_ur5e_with_pencil(plant, scenario)
+    _register_pencil_visuals(plant, scenario, tcp)
+    X_WP = _add_table_and_paper(plant, scenario)
+    kp, kd = _gains(scenario)
+    for i, index in enumerate(plant.GetJointActuatorIndices(ur5e)):
+        plant.get_joint_actuator(index).set_controller_gains(
+            PdControllerGains(p=kp[i], d=kd[i])
+        )
+    # The UR controller compensates the arm's weight with its own model;
+    # here that compensation is exact.
+    plant.set_gravity_enabled(ur5e, False)
+    plant.Finalize()
+    plant.SetDefaultPositions(ur5e, scenario.robot.initial_position)
+    # Contact is the paper's law alone; geometry is for display and checks.
+    everything = GeometrySet(
+        scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity)
+    )
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(everything)
+    )
+
+    # Control: command -> (latency) -> desired state.
+    interpolator = builder.AddNamedSystem(
+        "command_interpolator",
+        StateInterpolatorWithDiscreteDerivative(6, step, True),
+    )
+    builder.Connect(
+        interpolator.get_output_port(), plant.get_desired_state_input_port(ur5e)
+    )
+    command_input = interpolator.get_input_port()
+    lag = scenario.world.effects.tracking_lag
+    if lag is not None and lag.latency > 0:
+        steps = max(1, int(round(lag.latency / step)))
+        delay = builder.AddNamedSystem(
+            "command_latency",
+            DiscreteTimeDelay(step, steps, 6),
+        )
+        builder.Connect(delay.get_output_port(), command_input)
+        command_input = delay.get_input_port()
+    builder.ExportInput(command_input, POSITION_COMMANDED)
+
+    state = builder.AddNamedSystem("state_split", Demultiplexer([6, 6]))
+    builder.Connect(plant.get_state_output_port(ur5e), state.get_input_port())
+    builder.ExportOutput(state.get_output_port(0), POSITION_MEASURED)
+    builder.ExportOutput(state.get_output_port(1), VELOCITY_ESTIMATED)
+
+    # The world: the paper's push, wear and graphite.
+    world = scenario.world
+    contact = builder.AddNamedSystem(
+        "paper_contact", PaperContact(plant, tcp, X_WP, world)
+    )
+    builder.Connect(
+        plant.get_body_poses_output_port(), contact.GetInputPort("body_poses")
+    )
+    builder.Connect(
+        plant.get_body_spatial_velocities_output_port(),
+        contact.GetInputPort("body_spatial_velocities"),
+    )
+    builder.Connect(
+        contact.GetOutputPort("applied_spatial_force"),
+        plant.get_applied_spatial_force_input_port(),
+    )
+    offset = world.effects.tip_offset
+    world_wear = builder.AddNamedSystem(
+        "world_tool_wear",
+        ToolWear(
+            scenario.tool,
+            world.K_d,
+            scenario.simulation.wear_period,
+            wear_law=world.effects.wear_law,
+            tip_offset=0.0 if offset is None else offset.offset,
+            width_law="swept",
+        ),
+    )
+    builder.Connect(
+        contact.GetOutputPort("contact_force"),
+        world_wear.GetInputPort("contact_force"),
+    )
+    builder.Connect(
+        contact.GetOutputPort("tip_position"),
+        world_wear.GetInputPort("tip_position"),
+    )
+    paper = builder.AddNamedSystem(
+        "deposition",
+        Deposition(scenario.deposition, scenario.simulation.deposition_period),
+    )
+    builder.Connect(
+        contact.GetOutputPort("contact_pose"),
+        paper.GetInputPort("contact_pose"),
+    )
+    builder.Connect(
+        world_wear.GetOutputPort("ellipse_axes"),
+        paper.GetInputPort("ellipse_axes"),
+    )
+    builder.Connect(
+        contact.GetOutputPort("in_contact"), paper.GetInputPort("in_contact")
+    )
+    world_tip = builder.AddNamedSystem("world_tip_state", Multiplexer([1, 2]))
+    builder.Connect(
+        world_wear.GetOutputPort("tip_depth"), world_tip.get_input_port(0)
+    )
+    builder.Connect(
+        world_wear.GetOutputPort("ellipse_axes"), world_tip.get_input_port(1)
+    )
+    builder.ExportOutput(
+        contact.GetOutputPort("contact_force"), WORLD_CONTACT_FORCE
+    )
+    builder.ExportOutput(contact.GetOutputPort("in_contact"), WORLD_IN_CONTACT)
+    builder.ExportOutput(
+        contact.GetOutputPort("tip_position"), WORLD_TIP_POSITION
+    )
+    builder.ExportOutput(world_tip.get_output_port(), WORLD_TIP_STATE)
+    builder.ExportOutput(paper.GetOutputPort("coverage"), WORLD_COVERAGE)
+
+    # What the robot reports.
+    X_WB = scenario.robot.X_WB.GetDeterministicValue()
+    sensor = builder.AddNamedSystem(
+        "wrist_force_sensor",
+        WristForceSensor(
+            world.force_sensor, X_WB.inverse().rotation(), scenario.seed
+        ),
+    )
+    builder.Connect(
+        contact.GetOutputPort("force_W"), sensor.GetInputPort("force_W")
+    )
+    builder.ExportOutput(sensor.GetOutputPort("tcp_force"), TCP_FORCE_MEASURED)
+    pose = builder.AddNamedSystem("tcp_pose_sensor", TcpPoseSensor(tcp, X_WB))
+    builder.Connect(
+        plant.get_body_poses_output_port(), pose.GetInputPort("body_poses")
+    )
+    builder.ExportOutput(pose.GetOutputPort("tcp_pose"), TCP_POSE_MEASURED)
+    _add_tip_estimator(builder, scenario, X_WB.inverse() @ X_WP, pose, sensor)
+
+    if meshcat is not None:
+        params = MeshcatVisualizerParams()
+        params.publish_period = scenario.visualization.publish_period
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+        if scenario.visualization.show_stroke:
+            strokes = builder.AddNamedSystem(
+                "stroke_visualizer",
+                StrokeVisualizer(
+                    meshcat,
+                    X_WP,
+                    scenario.visualization.publish_period,
+                    scenario.simulation.deposition_period,
+                ),
+            )
+            builder.Connect(
+                contact.GetOutputPort("contact_pose"),
+                strokes.GetInputPort("contact_pose"),
+            )
+            builder.Connect(
+                contact.GetOutputPort("in_contact"),
+                strokes.GetInputPort("in_contact"),
+            )
+            builder.Connect(
+                world_wear.GetOutputPort("ellipse_axes"),
+                strokes.GetInputPort("ellipse_axes"),
+            )
+    diagram = builder.Build()
+    diagram.set_name("drawing_station")
+    return diagram
+
+
+def _add_tip_estimator(builder, scenario, X_BP, pose, sensor) -> None:
+    """tool.tip_state_estimated: the model's wear of the measured tip."""
+    measured = builder.AddNamedSystem("measured_tip", MeasuredTip(X_BP))
+    builder.Connect(
+        pose.GetOutputPort("tcp_pose"), measured.GetInputPort("tcp_pose")
+    )
+    builder.Connect(
+        sensor.GetOutputPort("tcp_force"), measured.GetInputPort("tcp_force")
+    )
+    estimator = builder.AddNamedSystem(
+        "tip_estimator",
+        ToolWear(
+            scenario.tool,
+            scenario.planning_model.K_d,
+            scenario.simulation.wear_period,
+        ),
+    )
+    builder.Connect(
+        measured.GetOutputPort("normal_force"),
+        estimator.GetInputPort("contact_force"),
+    )
+    builder.Connect(
+        measured.GetOutputPort("tip_position"),
+        estimator.GetInputPort("tip_position"),
+    )
+    tip = builder.AddNamedSystem("tip_state", Multiplexer([1, 2]))
+    builder.Connect(estimator.GetOutputPort("tip_depth"), tip.get_input_port(0))
+    builder.Connect(
+        estimator.GetOutputPort("ellipse_axes"), tip.get_input_port(1)
+    )
+    builder.ExportOutput(tip.get_output_port(), TIP_STATE_ESTIMATED)
