@@ -5,6 +5,7 @@ import json
 import logging
 import math
 import sys
+import time
 from pathlib import Path
 
 from drawing_drake import __version__
@@ -158,6 +159,51 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     validate.add_argument("file", type=Path, help="reference.csv")
 
+    simulate = commands.add_parser(
+        "simulate",
+        help=(
+            "draw a plan (or a reference, open loop) on the simulated UR5e "
+            "station and write a run log"
+        ),
+    )
+    simulate.add_argument(
+        "--scenario", type=Path, default=None, help="scenario YAML file"
+    )
+    simulate.add_argument(
+        "--scenario-text",
+        default=None,
+        help="YAML that overrides the scenario file, e.g. '{seed: 3}'",
+    )
+    simulate.add_argument("--plan", type=Path, default=None, help="plan.csv")
+    simulate.add_argument(
+        "--reference",
+        type=Path,
+        default=None,
+        help=(
+            "reference.csv; alone, it is drawn open loop at constant force "
+            "with psi fixed"
+        ),
+    )
+    simulate.add_argument(
+        "--force",
+        type=_finite,
+        default=1.5,
+        help="open-loop contact force (N), with --reference alone",
+    )
+    simulate.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="show the run in Meshcat (prints the URL; runs in real time)",
+    )
+    simulate.add_argument(
+        "--hold",
+        action="store_true",
+        help="with --meshcat, keep serving after the run until Ctrl-C",
+    )
+    simulate.add_argument(
+        "--out", type=Path, required=True, help="run directory to write"
+    )
+
     demo = commands.add_parser(
         "demo",
         help=(
@@ -288,6 +334,68 @@ def _run_demo(args) -> int:
     return 0
 
 
+def _run_simulate(args) -> int:
+    from drawing_drake.experiments.station_run import run_on_station
+    from drawing_drake.measurement.raster import error_metric
+    from drawing_drake.planning.nominal import nominal_plan
+    from drawing_drake.planning.plan import read_plan
+    from drawing_drake.runlog import write_run
+    from drawing_drake.scenario import LoadScenario
+    from drawing_drake.stroke import ReferenceStroke, read_reference
+
+    if args.plan is None and args.reference is None:
+        raise InputError("simulate needs --plan plan.csv or --reference FILE.")
+    if args.hold and not args.meshcat:
+        raise InputError("--hold keeps Meshcat serving; it needs --meshcat.")
+    scenario = LoadScenario(
+        filename=args.scenario, scenario_text=args.scenario_text
+    )
+    reference = read_reference(args.reference) if args.reference else None
+    if args.plan is not None:
+        plan = read_plan(args.plan)
+        if reference is None:
+            _log.warning(
+                "no --reference: the plan's own path and widths stand in for it"
+            )
+            reference = ReferenceStroke(plan.t, plan.x, plan.y, plan.width)
+    else:
+        plan = nominal_plan(
+            reference, scenario.tool, scenario.planning_model, force=args.force
+        )
+        _log.info(
+            "open loop: %.3f mm penetration for %.2f N, psi %.1f deg",
+            -plan.z[0] * 1e3,
+            plan.force[0],
+            math.degrees(plan.psi[0]),
+        )
+    meshcat = None
+    if args.meshcat:
+        from pydrake.geometry import Meshcat
+
+        meshcat = Meshcat()
+        print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    run = run_on_station(scenario, plan, reference, meshcat=meshcat)
+    write_run(run.log, args.out)
+    metric = error_metric(run.log.widths["width"], reference.width)
+    measured = run.log.measured
+    print(
+        f"drew {len(plan)} samples ({plan.t[-1] - plan.t[0]:.2f} s): mean "
+        f"measured force {float(measured['force'].mean()):.3f} N, width "
+        f"MAE {metric['mae_m'] * 1e3:.4f} mm over "
+        f"{metric['samples_measured']} samples, V {metric['V_m'] * 1e3:.2f}"
+        f" mm\nsimulated {run.simulated_time:.2f} s in "
+        f"{run.wall_time:.2f} s\nwrote run log {args.out}"
+    )
+    if args.hold:
+        print("serving Meshcat until Ctrl-C", flush=True)
+        try:
+            while True:
+                time.sleep(0.5)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
 def main(argv=None) -> int:
     """Run the command line; returns the exit code."""
     parser = _build_parser()
@@ -299,6 +407,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "stroke":
             return _run_stroke(args)
+        if args.command == "simulate":
+            return _run_simulate(args)
         return _run_demo(args)
     except InputError as error:
         print(f"drawing-drake: error: {error}", file=sys.stderr)

@@ -52,7 +52,7 @@ from drawing_drake.systems.paper_contact import PaperContact
 from drawing_drake.systems.sensors import (
     MeasuredTip,
     TcpPoseSensor,
-    WristForceSensor,
+    add_wrist_force_sensor,
 )
 from drawing_drake.systems.stroke_visualizer import StrokeVisualizer
 
@@ -190,7 +190,7 @@ def _add_table_and_paper(plant, scenario) -> RigidTransform:
     parser_for(plant).AddModels(url="package://drawing_drake/table/table.sdf")
     X_WP = scenario.paper.X_WP.GetDeterministicValue()
     width, height = scenario.paper.size
-    thickness = 1e-4
+    thickness = 1e-3  # Drawn thick enough not to flicker into the table.
     centre = X_WP @ RigidTransform([width / 2, height / 2, -thickness / 2])
     plant.RegisterVisualGeometry(
         plant.world_body(),
@@ -244,10 +244,14 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
     _register_pencil_visuals(plant, scenario, tcp)
     X_WP = _add_table_and_paper(plant, scenario)
     kp, kd = _gains(scenario)
-    for i, index in enumerate(plant.GetJointActuatorIndices(ur5e)):
-        plant.get_joint_actuator(index).set_controller_gains(
-            PdControllerGains(p=kp[i], d=kd[i])
-        )
+    # Before Finalize, actuators are listed for the whole plant only.
+    arm = [
+        plant.get_mutable_joint_actuator(index)
+        for index in plant.GetJointActuatorIndices()
+        if plant.get_joint_actuator(index).model_instance() == ur5e
+    ]
+    for actuator, p, d in zip(arm, kp, kd, strict=True):
+        actuator.set_controller_gains(PdControllerGains(p=p, d=d))
     # The UR controller compensates the arm's weight with its own model;
     # here that compensation is exact.
     plant.set_gravity_enabled(ur5e, False)
@@ -356,24 +360,24 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
 
     # What the robot reports.
     X_WB = scenario.robot.X_WB.GetDeterministicValue()
-    sensor = builder.AddNamedSystem(
-        "wrist_force_sensor",
-        WristForceSensor(
-            world.force_sensor, X_WB.inverse().rotation(), scenario.seed
-        ),
+    tcp_force = add_wrist_force_sensor(
+        builder,
+        contact.GetOutputPort("force_W"),
+        world.force_sensor,
+        X_WB.inverse().rotation(),
     )
-    builder.Connect(
-        contact.GetOutputPort("force_W"), sensor.GetInputPort("force_W")
-    )
-    builder.ExportOutput(sensor.GetOutputPort("tcp_force"), TCP_FORCE_MEASURED)
+    builder.ExportOutput(tcp_force, TCP_FORCE_MEASURED)
     pose = builder.AddNamedSystem("tcp_pose_sensor", TcpPoseSensor(tcp, X_WB))
     builder.Connect(
         plant.get_body_poses_output_port(), pose.GetInputPort("body_poses")
     )
     builder.ExportOutput(pose.GetOutputPort("tcp_pose"), TCP_POSE_MEASURED)
-    _add_tip_estimator(builder, scenario, X_WB.inverse() @ X_WP, pose, sensor)
+    _add_tip_estimator(
+        builder, scenario, X_WB.inverse() @ X_WP, pose, tcp_force
+    )
 
     if meshcat is not None:
+        _look_at_paper(meshcat, X_WP, scenario.paper.size)
         params = MeshcatVisualizerParams()
         params.publish_period = scenario.visualization.publish_period
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
@@ -404,15 +408,19 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
     return diagram
 
 
-def _add_tip_estimator(builder, scenario, X_BP, pose, sensor) -> None:
+def _look_at_paper(meshcat, X_WP, size) -> None:
+    """Point Meshcat's camera at the sheet from the front, above."""
+    centre = X_WP.multiply([size[0] / 2, size[1] / 2, 0.0])
+    meshcat.SetCameraPose(centre + np.array([0.75, -0.85, 0.6]), centre)
+
+
+def _add_tip_estimator(builder, scenario, X_BP, pose, tcp_force) -> None:
     """tool.tip_state_estimated: the model's wear of the measured tip."""
     measured = builder.AddNamedSystem("measured_tip", MeasuredTip(X_BP))
     builder.Connect(
         pose.GetOutputPort("tcp_pose"), measured.GetInputPort("tcp_pose")
     )
-    builder.Connect(
-        sensor.GetOutputPort("tcp_force"), measured.GetInputPort("tcp_force")
-    )
+    builder.Connect(tcp_force, measured.GetInputPort("tcp_force"))
     estimator = builder.AddNamedSystem(
         "tip_estimator",
         ToolWear(

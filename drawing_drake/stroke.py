@@ -71,23 +71,27 @@ class ReferenceStroke:
         return float(np.sum(np.hypot(np.diff(self.x), np.diff(self.y))))
 
     def tangent_headings(self) -> np.ndarray:
-        """Heading (rad, from P's +x) of the path at each sample.
+        """Heading (rad, from P's +x) of the path at each sample."""
+        return path_headings(self.x, self.y)
 
-        The direction towards the next sample (the last sample takes the one
-        from its predecessor), so a sample at a corner faces the leg it
-        starts. Samples that do not move take the last heading that did.
-        """
-        dx, dy = np.diff(self.x), np.diff(self.y)
-        headings = np.arctan2(dy, dx)
-        moving = np.hypot(dx, dy) > 1e-12
-        if not moving.any():
-            return np.zeros(len(self))
-        index = np.where(moving, np.arange(len(dx)), -1)
-        index = np.maximum.accumulate(index)
-        first = int(np.argmax(moving))
-        index[index < 0] = first
-        headings = headings[index]
-        return np.append(headings, headings[-1])
+
+def path_headings(x, y) -> np.ndarray:
+    """Heading (rad, from P's +x) of a sampled path at each sample.
+
+    The direction towards the next sample (the last sample takes the one
+    from its predecessor), so a sample at a corner faces the leg it starts.
+    Samples that do not move take the last heading that did.
+    """
+    dx, dy = np.diff(x), np.diff(y)
+    headings = np.arctan2(dy, dx)
+    moving = np.hypot(dx, dy) > 1e-12
+    if not moving.any():
+        return np.zeros(len(x))
+    index = np.where(moving, np.arange(len(dx)), -1)
+    index = np.maximum.accumulate(index)
+    index[index < 0] = int(np.argmax(moving))
+    headings = headings[index]
+    return np.append(headings, headings[-1])
 
 
 # --- Reading and writing ----------------------------------------------------

@@ -280,3 +280,13 @@ def major_axis_heading(tangent_heading, psi):
     major axis, perpendicular to it, is at ``tangent_heading + psi + pi/2``.
     """
     return tangent_heading + psi + np.pi / 2.0
+
+
+@_any_scalar_type
+def fold_psi(psi):
+    """psi reduced to [0, pi/2] by the ellipse's symmetry (rad).
+
+    An ellipse's width across a path depends only on |cos psi| and
+    |sin psi|; the width laws above are written for psi in [0, pi/2].
+    """
+    return np.arccos(np.minimum(np.abs(np.cos(psi)), 1.0))

@@ -123,7 +123,7 @@ class WorldConfig:
     theta: float = -2000.0
     theta0: float = 0.0
     # Contact damping (N s/m) against the normal speed while in contact.
-    contact_damping: float = 20.0
+    contact_damping: float = 5.0
     # True wear coefficient (1/N).
     K_d: float = 1.0e-3
     force_sensor: ForceSensorConfig = dc.field(

@@ -11,12 +11,12 @@ from drawing_drake.canvas import CoverageCanvas
 from drawing_drake.config import DepositionConfig, validate_deposition
 from drawing_drake.errors import InputError
 
-# Discrete state layout: the pose, axes and contact of the last update.
-_X, _Y, _HEADING, _ALPHA, _BETA, _CONTACT, _HAS_PREVIOUS = range(7)
+# A sample: [x, y, heading, alpha, beta, contact].
+_SAMPLE = 6
 
 
 class Deposition(LeafSystem):
-    """The paper's graphite coverage, updated every ``period`` seconds.
+    """The paper's graphite coverage, sampled every ``period`` seconds.
 
     .. pydrake_system::
 
@@ -35,27 +35,40 @@ class Deposition(LeafSystem):
     - in_contact: 1 where the tip touches the paper, 0 elsewhere (a value
       > 0.5 reads as contact).
     - coverage: the ``CoverageCanvas`` (abstract), coverage in [0, 1] per
-      pixel; see ``drawing_drake.canvas`` for its pixel convention.
+      pixel, up to the last sample; see ``drawing_drake.canvas``.
 
-    Each update in contact covers the region the ellipse sweeps between the
-    last pose and this one (the union of interpolated ellipses: the move is
-    split where heading or axes change by more than a quarter pixel at the
-    rim, so a pencil turning in place at a corner paints the fan it sweeps).
-    Touching down paints the ellipse where it lands. The canvas is abstract
-    state whose copies share unchanged tiles, so cloning a context is cheap.
+    Between two samples in contact the ellipse covers the region it sweeps
+    (the union of interpolated ellipses: the move is split where heading or
+    axes change by more than a quarter pixel at the rim, so a pencil turning
+    in place at a corner paints the fan it sweeps). Touching down paints
+    the ellipse where it lands.
+
+    Samples are kept in discrete state and laid into the canvas (abstract
+    state) every ``commit_every`` samples: in a Diagram each abstract-state
+    update copies the whole state and invalidates every cache, which at
+    every sample costs more than the drawing. The ``coverage`` output
+    includes samples not yet laid. Canvas copies share unchanged tiles, so
+    cloning a context is cheap.
 
     Args:
       config: raster resolution, extent and tile size.
-      period: update period (s).
+      period: sample period (s).
+      commit_every: samples per canvas update, >= 1.
     """
 
-    def __init__(self, config: DepositionConfig, period: float):
+    def __init__(
+        self, config: DepositionConfig, period: float, commit_every: int = 8
+    ):
         super().__init__()
         validate_deposition(config)
         if not (math.isfinite(period) and period > 0):
             raise InputError(f"period = {period!r} s: must be > 0.")
-        self._config = copy.deepcopy(config)
+        if not (isinstance(commit_every, int) and commit_every >= 1):
+            raise InputError(
+                f"commit_every = {commit_every!r}: must be an integer >= 1."
+            )
         self._period = period
+        self._batch = commit_every
         self._pose_port = self.DeclareVectorInputPort("contact_pose", 3)
         self._axes_port = self.DeclareVectorInputPort("ellipse_axes", 2)
         self._contact_port = self.DeclareVectorInputPort("in_contact", 1)
@@ -65,43 +78,103 @@ class Deposition(LeafSystem):
         self._canvas_index = self.DeclareAbstractState(
             AbstractValue.Make(blank)
         )
-        self._last_index = self.DeclareDiscreteState(np.zeros(7))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
-        self.DeclareStateOutputPort("coverage", self._canvas_index)
+        # Pending samples, their count, and the last sample laid (with a
+        # flag: none yet).
+        self._pending_index = self.DeclareDiscreteState(
+            np.zeros(_SAMPLE * commit_every + 1)
+        )
+        self._last_index = self.DeclareDiscreteState(np.zeros(_SAMPLE + 1))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period * commit_every, 0.0, self._commit
+        )
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._sample)
+        self.DeclareAbstractOutputPort(
+            "coverage",
+            lambda: AbstractValue.Make(blank),
+            self._calc_coverage,
+            prerequisites_of_calc={self.all_state_ticket()},
+        )
 
     @property
     def period(self) -> float:
-        """Update period (s)."""
+        """Sample period (s)."""
         return self._period
 
     def get_canvas(self, context) -> CoverageCanvas:
-        """The coverage canvas held in ``context``."""
-        return context.get_abstract_state(self._canvas_index).get_value()
+        """The coverage in ``context``, up to its last sample."""
+        return self.get_output_port(0).Eval(context)
 
-    def _update(self, context, state) -> None:
-        last = context.get_discrete_state(self._last_index).value()
+    def _pending(self, context):
+        values = context.get_discrete_state(self._pending_index).value()
+        count = int(values[-1])
+        return values[: _SAMPLE * count].reshape(count, _SAMPLE)
+
+    def _sample(self, context, discrete_state) -> None:
+        values = context.get_discrete_state(self._pending_index).value().copy()
+        count = int(values[-1])
+        if count >= self._batch:
+            raise RuntimeError(
+                "Deposition: a sample found the batch full; the commit event "
+                "did not run first."
+            )
         pose = self._pose_port.Eval(context)
         axes = self._axes_port.Eval(context)
-        contact = float(self._contact_port.Eval(context)[0]) > 0.5
-        now = np.array([pose[0], pose[1], pose[2], axes[0], axes[1]])
-        if contact:
-            canvas = copy.deepcopy(self.get_canvas(context))
-            if last[_HAS_PREVIOUS] and last[_CONTACT]:
-                _sweep(canvas, last[:5], now)
-            else:
-                _sweep(canvas, now, now)
+        contact = (
+            1.0 if float(self._contact_port.Eval(context)[0]) > 0.5 else 0.0
+        )
+        values[_SAMPLE * count : _SAMPLE * (count + 1)] = [
+            pose[0], pose[1], pose[2], axes[0], axes[1], contact,
+        ]  # fmt: skip
+        values[-1] = count + 1
+        discrete_state.get_mutable_vector(self._pending_index).SetFromVector(
+            values
+        )
+
+    def _lay(self, context, canvas: CoverageCanvas | None):
+        """Lay the pending samples; returns (canvas, last sample laid)."""
+        last = context.get_discrete_state(self._last_index).value()
+        previous = last[:_SAMPLE] if last[-1] else None
+        for sample in self._pending(context):
+            if sample[5]:
+                if canvas is None:
+                    canvas = copy.deepcopy(
+                        context.get_abstract_state(
+                            self._canvas_index
+                        ).get_value()
+                    )
+                if previous is not None and previous[5]:
+                    _sweep(canvas, previous, sample)
+                else:
+                    _sweep(canvas, sample, sample)
+            previous = sample
+        return canvas, previous
+
+    def _commit(self, context, state) -> None:
+        canvas, previous = self._lay(context, None)
+        if canvas is not None:
             state.get_mutable_abstract_state(self._canvas_index).set_value(
                 canvas
             )
-        record = np.concatenate([now, [1.0 if contact else 0.0, 1.0]])
-        state.get_mutable_discrete_state(self._last_index).SetFromVector(record)
+        if previous is not None:
+            state.get_mutable_discrete_state(self._last_index).SetFromVector(
+                np.append(previous, 1.0)
+            )
+        state.get_mutable_discrete_state(self._pending_index).SetFromVector(
+            np.zeros(_SAMPLE * self._batch + 1)
+        )
+
+    def _calc_coverage(self, context, output) -> None:
+        canvas, _ = self._lay(context, None)
+        if canvas is None:
+            canvas = context.get_abstract_state(self._canvas_index).get_value()
+        output.set_value(canvas)
 
 
 def _sweep(canvas: CoverageCanvas, start, end) -> None:
     """Paint the union of ellipses from ``start`` to ``end``.
 
-    ``start``, ``end``: [x, y, heading, alpha, beta]. The heading is taken
-    modulo pi (an ellipse is symmetric), the shortest way round.
+    ``start``, ``end``: [x, y, heading, alpha, beta, ...]. The heading is
+    taken modulo pi (an ellipse is symmetric), the shortest way round.
     """
     turn = (end[2] - start[2] + math.pi / 2) % math.pi - math.pi / 2
     rim = 0.5 * max(start[3], end[3])

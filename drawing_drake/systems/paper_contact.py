@@ -1,5 +1,7 @@
 """PaperContact: the world's paper pushing back on the pencil tip."""
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
@@ -7,7 +9,6 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from drawing_drake import frames
 from drawing_drake.world import WorldConfig, normal_force, surface_height
 
 # Cache layout.
@@ -62,8 +63,10 @@ class PaperContact(LeafSystem):
         super().__init__()
         self._body_index = tcp_frame.body().index()
         self._X_BT = tcp_frame.GetFixedPoseInBodyFrame()
-        self._X_WP = X_WP
-        self._X_PW = X_WP.inverse()
+        self._p_BT = self._X_BT.translation().copy()
+        self._R_BT = self._X_BT.rotation().matrix().copy()
+        self._R_PW = X_WP.rotation().matrix().T.copy()
+        self._p_WP = X_WP.translation().copy()
         self._normal_W = X_WP.rotation().matrix()[:, 2].copy()
         self._theta = world.theta
         self._theta0 = world.theta0
@@ -114,16 +117,26 @@ class PaperContact(LeafSystem):
         return calc
 
     def _calc_contact(self, context, value) -> None:
+        # Plain numpy: this runs at every plant step.
         X_WB = self._poses_port.Eval(context)[self._body_index]
-        X_WT = X_WB @ self._X_BT
-        X_PT = self._X_PW @ X_WT
-        p = X_PT.translation()
-        penetration = float(surface_height(p[0], p[1], self._surface)) - p[2]
+        R_WB = X_WB.rotation().matrix()
+        p_BT_W = R_WB @ self._p_BT
+        p_PT = self._R_PW @ (X_WB.translation() + p_BT_W - self._p_WP)
+        surface = 0.0
+        if self._surface is not None:
+            surface = float(surface_height(p_PT[0], p_PT[1], self._surface))
+        penetration = surface - p_PT[2]
         force = 0.0
         if penetration > 0:
             V_WB = self._velocities_port.Eval(context)[self._body_index]
-            p_BT_W = X_WB.rotation().multiply(self._X_BT.translation())
-            v_WT = V_WB.translational() + np.cross(V_WB.rotational(), p_BT_W)
+            w, r = V_WB.rotational(), p_BT_W
+            v_WT = V_WB.translational() + np.array(
+                [
+                    w[1] * r[2] - w[2] * r[1],
+                    w[2] * r[0] - w[0] * r[2],
+                    w[0] * r[1] - w[1] * r[0],
+                ]
+            )
             outward = float(self._normal_W @ v_WT)
             force = float(
                 normal_force(
@@ -132,10 +145,17 @@ class PaperContact(LeafSystem):
             )
             force = max(force - self._damping * outward, 0.0)
         f_W = force * self._normal_W
-        heading = frames.lean_heading(X_PT.rotation())
+        # The lean: the pencil's axis (T's z), else T's x, projected on P.
+        R_PT = self._R_PW @ R_WB @ self._R_BT
+        axis = (
+            R_PT[:, 2]
+            if math.hypot(R_PT[0, 2], R_PT[1, 2]) > 1e-9
+            else R_PT[:, 0]
+        )
+        heading = math.atan2(axis[1], axis[0])
         contact = 1.0 if penetration > 0 else 0.0
         value.set_value(
-            np.array([force, *f_W, contact, p[0], p[1], p[2], heading])
+            np.array([force, *f_W, contact, p_PT[0], p_PT[1], p_PT[2], heading])
         )
 
     def _calc_applied(self, context, output) -> None:

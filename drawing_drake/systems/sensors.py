@@ -4,80 +4,64 @@ These are what the real UR5e reports, computed from the simulated world, so a
 simulated log and a hardware log read alike.
 """
 
-import functools
-
 import numpy as np
+from pydrake.common import RandomDistribution
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    MatrixGain,
+    RandomSource,
+    ZeroOrderHold,
+)
 
 from drawing_drake import frames
 from drawing_drake.world import ForceSensorConfig
 
-_BLOCK = 256
 
+def add_wrist_force_sensor(builder, force_W, config: ForceSensorConfig, R_BW):
+    """A sampled, noisy, biased wrist force/torque sensor, in C++ blocks.
 
-@functools.lru_cache(maxsize=8)
-def _noise_block(seed: int, block: int) -> np.ndarray:
-    """Normal noise (256, 6) of samples block * 256 to block * 256 + 255."""
-    rng = np.random.default_rng([seed, block])
-    noise = rng.standard_normal((_BLOCK, 6))
-    noise.flags.writeable = False
-    return noise
+    ``force_W`` (an output port: the force the environment applies on the
+    tip, in W, N) is turned into B, held every ``config.period`` (a UR
+    e-series streams at 500 Hz), and summed with Gaussian noise (a
+    ``RandomSource`` sampled at the same period, scaled per axis) and the
+    bias. Returns the output port: [Fx, Fy, Fz, Tx, Ty, Tz], the wrench at
+    the TCP in B (N, N m). The torques are noise and bias alone, since the
+    paper pushes at the TCP itself.
 
-
-class WristForceSensor(LeafSystem):
-    """A sampled, noisy, biased wrist force/torque sensor.
-
-    .. pydrake_system::
-
-        name: WristForceSensor
-        input_ports:
-        - force_W
-        output_ports:
-        - tcp_force
-
-    - force_W: the force the environment applies on the tip, in W (N).
-    - tcp_force: [Fx, Fy, Fz, Tx, Ty, Tz], that wrench at the TCP expressed
-      in the base frame B (N, N m), plus white noise and the configured
-      bias, held between samples.
-
-    The noise of sample k is a pure function of (seed, k) (``_noise``), so
-    it lives in no member variable and replays exactly.
-
-    Args:
-      config: noise, bias and sample period.
-      R_BW: the world's orientation in B.
-      seed: the noise seed.
+    The noise lives in the context; seed it with ``SetRandomContext``.
     """
-
-    def __init__(self, config: ForceSensorConfig, R_BW, seed: int = 0):
-        super().__init__()
-        self._R_BW = np.asarray(
-            R_BW.matrix() if hasattr(R_BW, "matrix") else R_BW
-        )
-        self._period = config.period
-        self._sigma = np.array(
-            [config.force_noise] * 3 + [config.torque_noise] * 3
-        )
-        self._bias = np.asarray(config.bias, dtype=float)
-        self._seed = int(seed)
-        self._force_port = self.DeclareVectorInputPort("force_W", 3)
-        state = self.DeclareDiscreteState(6)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            config.period, 0.0, self._sample
-        )
-        self.DeclareStateOutputPort("tcp_force", state)
-
-    def _sample(self, context, discrete_state) -> None:
-        k = int(round(context.get_time() / self._period))
-        block, row = divmod(k, _BLOCK)
-        noise = _noise_block(self._seed, block)[row]
-        wrench = np.zeros(6)
-        wrench[:3] = self._R_BW @ self._force_port.Eval(context)
-        discrete_state.get_mutable_vector(0).SetFromVector(
-            wrench + self._bias + self._sigma * noise
-        )
+    to_base = np.zeros((6, 3))
+    to_base[:3, :] = np.asarray(
+        R_BW.matrix() if hasattr(R_BW, "matrix") else R_BW
+    )
+    rotate = builder.AddNamedSystem("wrist_force_rotation", MatrixGain(to_base))
+    hold = builder.AddNamedSystem(
+        "wrist_force_hold", ZeroOrderHold(config.period, 6)
+    )
+    noise = builder.AddNamedSystem(
+        "wrist_force_noise",
+        RandomSource(RandomDistribution.kGaussian, 6, config.period),
+    )
+    sigma = [config.force_noise] * 3 + [config.torque_noise] * 3
+    scale = builder.AddNamedSystem(
+        "wrist_force_noise_scale", MatrixGain(np.diag(sigma))
+    )
+    bias = builder.AddNamedSystem(
+        "wrist_force_bias",
+        ConstantVectorSource(np.asarray(config.bias, dtype=float)),
+    )
+    total = builder.AddNamedSystem("wrist_force_sensor", Adder(3, 6))
+    builder.Connect(force_W, rotate.get_input_port())
+    builder.Connect(rotate.get_output_port(), hold.get_input_port())
+    builder.Connect(noise.get_output_port(), scale.get_input_port())
+    builder.Connect(hold.get_output_port(), total.get_input_port(0))
+    builder.Connect(scale.get_output_port(), total.get_input_port(1))
+    builder.Connect(bias.get_output_port(), total.get_input_port(2))
+    return total.get_output_port()
 
 
 class TcpPoseSensor(LeafSystem):

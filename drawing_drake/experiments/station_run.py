@@ -1,0 +1,216 @@
+"""One stroke on the simulated station, from plan to run log.
+
+``run_on_station`` turns a plan into joint commands, drives the station with
+them through approach, touch-down, drawing and lift-off, samples the
+measured ports at every plan sample (``measured.csv``), and measures the
+deposited widths (from the coverage raster until the camera lands).
+"""
+
+import dataclasses as dc
+import math
+import time
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.common.yaml import yaml_dump_typed
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drawing_drake import frames, station
+from drawing_drake.canvas import canvas_image
+from drawing_drake.errors import InputError
+from drawing_drake.measurement.raster import raster_widths
+from drawing_drake.planning.motion import (
+    plan_headings,
+    plan_to_joint_trajectory,
+)
+from drawing_drake.planning.plan import Plan
+from drawing_drake.runlog import RunInfo, RunLog
+from drawing_drake.scenario import Scenario
+from drawing_drake.stroke import ReferenceStroke
+
+
+@dc.dataclass
+class StationRun:
+    """A station run: its log, and the world's truth along it.
+
+    Attributes:
+      log: the run log (what any station writes).
+      true_force: the world's normal force at each plan sample (N).
+      true_tip_state: (N, 3) the world's [d, alpha, beta] at each sample.
+      true_tip_position: (N, 3) the world's TCP in P at each sample (m).
+      estimated_tip_state: (N, 3) ``tool.tip_state_estimated``.
+      wall_time: seconds the simulation took.
+      simulated_time: seconds simulated.
+      draw_wall_time: seconds the drawing (first to last plan sample)
+        took.
+    """
+
+    log: RunLog
+    true_force: np.ndarray
+    true_tip_state: np.ndarray
+    true_tip_position: np.ndarray
+    estimated_tip_state: np.ndarray
+    wall_time: float
+    simulated_time: float
+    draw_wall_time: float
+
+
+def check_plan_meets_paper(plan: Plan) -> None:
+    """Refuse a plan whose tip never goes below the paper (z = 0 in P)."""
+    lowest = float(np.min(plan.z))
+    if lowest >= 0:
+        raise InputError(
+            f"the plan's z never reaches the paper: its lowest tip height is "
+            f"{lowest * 1e3:.3f} mm above the surface z = 0 in P; a stroke "
+            "needs z < 0 (penetration) to press."
+        )
+
+
+def run_on_station(
+    scenario: Scenario,
+    plan: Plan,
+    reference: ReferenceStroke,
+    *,
+    meshcat=None,
+    iteration: int = 0,
+    notes: str = "",
+) -> StationRun:
+    """Draw ``plan`` on the simulated station and return its run."""
+    check_plan_meets_paper(plan)
+    trajectory = plan_to_joint_trajectory(plan, scenario)
+    builder = DiagramBuilder()
+    drawing_station = builder.AddNamedSystem(
+        "station", station.MakeDrawingStation(scenario, meshcat)
+    )
+    source = builder.AddNamedSystem(
+        "commands",
+        TrajectorySource(
+            PiecewisePolynomial.FirstOrderHold(trajectory.t, trajectory.q.T)
+        ),
+    )
+    builder.Connect(
+        source.get_output_port(),
+        drawing_station.GetInputPort(station.POSITION_COMMANDED),
+    )
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    station_context = drawing_station.GetMyContextFromRoot(context)
+    plant = drawing_station.GetSubsystemByName("plant")
+    plant.SetPositions(
+        plant.GetMyMutableContextFromRoot(context), trajectory.q[0]
+    )
+    interpolator = drawing_station.GetSubsystemByName("command_interpolator")
+    interpolator.set_initial_position(
+        interpolator.GetMyMutableContextFromRoot(context), trajectory.q[0]
+    )
+    diagram.SetRandomContext(context, RandomGenerator(scenario.seed))
+    if meshcat is not None:
+        simulator.set_target_realtime_rate(1.0)
+
+    def read(name):
+        return drawing_station.GetOutputPort(name).Eval(station_context).copy()
+
+    count = len(plan)
+    pose = np.zeros((count, 6))
+    wrench = np.zeros((count, 6))
+    true_force = np.zeros(count)
+    true_tip = np.zeros((count, 3))
+    true_position = np.zeros((count, 3))
+    estimated = np.zeros((count, 3))
+    epsilon = 1e-3 * trajectory.dt
+    start = time.perf_counter()
+    simulator.Initialize()
+    draw_started = draw_ended = start
+    for k, t in enumerate(trajectory.t):
+        simulator.AdvanceTo(float(t) + epsilon)
+        i = k - trajectory.draw_start
+        if i == 0:
+            draw_started = time.perf_counter()
+        if i == count - 1:
+            draw_ended = time.perf_counter()
+        if 0 <= i < count:
+            pose[i] = read(station.TCP_POSE_MEASURED)
+            wrench[i] = read(station.TCP_FORCE_MEASURED)
+            true_force[i] = read(station.WORLD_CONTACT_FORCE)[0]
+            true_tip[i] = read(station.WORLD_TIP_STATE)
+            true_position[i] = read(station.WORLD_TIP_POSITION)
+            estimated[i] = read(station.TIP_STATE_ESTIMATED)
+    end_time = float(trajectory.t[-1]) + scenario.simulation.deposition_period
+    simulator.AdvanceTo(end_time)
+    wall_time = time.perf_counter() - start
+    canvas = drawing_station.GetOutputPort(station.WORLD_COVERAGE).Eval(
+        station_context
+    )
+
+    measured = measured_rows(scenario, plan, pose, wrench)
+    image, H = canvas_image(canvas)
+    span = float(max(np.max(reference.width), np.max(plan.width)))
+    widths = raster_widths(canvas, reference, span)
+    info = RunInfo(
+        source="sim",
+        tool=scenario.tool,
+        planning_model=scenario.planning_model,
+        dt=plan.dt,
+        iteration=iteration,
+        seed=scenario.seed,
+        notes=notes,
+    )
+    log = RunLog(
+        info=info,
+        reference=reference,
+        plan=plan,
+        measured=measured,
+        canvas=image,
+        H_paper_from_image=H,
+        widths={
+            "t": reference.t,
+            "x": reference.x,
+            "y": reference.y,
+            "width": widths,
+        },
+        truth=yaml_dump_typed(scenario.world),
+    )
+    return StationRun(
+        log=log,
+        true_force=true_force,
+        true_tip_state=true_tip,
+        true_tip_position=true_position,
+        estimated_tip_state=estimated,
+        wall_time=wall_time,
+        simulated_time=end_time,
+        draw_wall_time=draw_ended - draw_started,
+    )
+
+
+def measured_rows(scenario: Scenario, plan: Plan, pose, wrench) -> dict:
+    """``measured.csv`` columns from TCP poses and wrenches in B.
+
+    x, y, z: the TCP in P; psi: the plan's psi corrected by how far the
+    measured lean turned from the commanded one; force: the wrench's
+    component along P's normal (N, positive when pressing).
+    """
+    X_WB = scenario.robot.X_WB.GetDeterministicValue()
+    X_WP = scenario.paper.X_WP.GetDeterministicValue()
+    X_PB = X_WP.inverse() @ X_WB
+    normal_B = (X_WB.inverse() @ X_WP).rotation().matrix()[:, 2]
+    commanded = plan_headings(plan, scenario.tool.gamma)
+    xyz = np.zeros((len(plan), 3))
+    psi = np.zeros(len(plan))
+    for i in range(len(plan)):
+        X_PT = X_PB @ frames.from_ur_pose(pose[i])
+        xyz[i] = X_PT.translation()
+        heading = frames.lean_heading(X_PT.rotation(), commanded[i])
+        turn = math.remainder(heading - commanded[i], 2 * math.pi)
+        psi[i] = plan.psi[i] + turn
+    return {
+        "t": plan.t,
+        "x": xyz[:, 0],
+        "y": xyz[:, 1],
+        "z": xyz[:, 2],
+        "psi": psi,
+        "force": wrench[:, :3] @ normal_B,
+    }

@@ -1,0 +1,1 @@
+"""Measurement: images and rasters to widths along the reference, and V."""

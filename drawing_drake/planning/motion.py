@@ -1,0 +1,197 @@
+"""From a Cartesian plan to a UR5e joint trajectory: approach, draw, lift.
+
+Each plan sample's tip pose (x, y, z in the paper frame P, the pencil's lean
+turned by the plan's psi about the paper normal) becomes a tool0 pose, and
+joints come from IK seeded with the previous sample, so the arm stays on one
+IK branch. The run first moves in joint space to hover above the first
+sample (in ``motion.approach_time``, or as much longer as the joint speed
+limits need), descends straight onto it, draws, and lifts straight off. Every
+sample is checked against the UR5e's joint position and speed limits; the
+first that fails is named.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from drawing_drake import frames
+from drawing_drake.errors import InputError
+from drawing_drake.planning import ur5e_kinematics as kinematics
+from drawing_drake.planning.plan import Plan
+from drawing_drake.scenario import Scenario
+
+#: IK must reach a pose to this (rad and m together).
+IK_TOLERANCE = 1e-8
+#: Fraction of the joint speed limit a trajectory may use.
+SPEED_MARGIN = 0.9
+
+
+@dc.dataclass(frozen=True)
+class JointTrajectory:
+    """Joint positions sampled every ``dt`` from t = 0.
+
+    Attributes:
+      t: times (s).
+      q: (N, 6) joint positions (rad).
+      draw_start: index of the plan's first sample.
+      draw_count: how many plan samples follow it.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    draw_start: int
+    draw_count: int
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0])
+
+    @property
+    def draw_time(self) -> float:
+        """Time (s) at which the plan's first sample is commanded."""
+        return float(self.t[self.draw_start])
+
+
+def tool0_targets(scenario: Scenario, points, headings) -> list[np.ndarray]:
+    """X_B_tool0 (4x4) putting the tip at each P point, leaning to heading."""
+    X_WB = scenario.robot.X_WB.GetDeterministicValue()
+    X_WP = scenario.paper.X_WP.GetDeterministicValue()
+    X_BP = X_WB.inverse() @ X_WP
+    holder = scenario.holder
+    X_tool0_T = frames.X_tool0_tcp(
+        scenario.tool.gamma, holder.mount_length, holder.pencil_length
+    )
+    return [
+        (X_BP @ frames.X_P_tool0_for_tip(p, h, X_tool0_T)).GetAsMatrix4()
+        for p, h in zip(points, headings, strict=True)
+    ]
+
+
+def plan_headings(plan: Plan, gamma: float) -> np.ndarray:
+    """The pencil's lean heading per sample; constant at gamma = 0.
+
+    A round tip (gamma = 0) has no orientation, so its psi is ignored and
+    the wrist holds still rather than turn for nothing.
+    """
+    headings = plan.headings()
+    if gamma == 0:
+        return np.full(len(plan), headings[0])
+    return headings
+
+
+def _solve_path(targets, q_seed, labels):
+    """IK along ``targets`` from ``q_seed``; ``labels[k]`` names sample k."""
+    q = np.empty((len(targets), 6))
+    seed = np.asarray(q_seed, dtype=float)
+    for k, target in enumerate(targets):
+        solution, error = kinematics.solve_ik(target, seed)
+        if error > IK_TOLERANCE:
+            raise InputError(
+                f"{labels[k]} is unreachable for the UR5e (IK error "
+                f"{error:.3g}); move the stroke or the paper (paper.X_WP)."
+            )
+        kinematics.check_joint_limits(solution, labels[k])
+        q[k] = seed = solution
+    return q
+
+
+def _labels(what, points, times):
+    return [
+        f"{what} (t = {t:.3f} s, tip at ({p[0] * 1e3:.1f}, {p[1] * 1e3:.1f}, "
+        f"{p[2] * 1e3:.1f}) mm in P)"
+        for p, t in zip(points, times, strict=True)
+    ]
+
+
+def _smooth_joint_move(q0, q1, count: int) -> np.ndarray:
+    """``count`` samples from q0 to q1 on a quintic (rest to rest) profile."""
+    s = np.linspace(0.0, 1.0, count)
+    blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+    return q0[None, :] + blend[:, None] * (q1 - q0)[None, :]
+
+
+def plan_to_joint_trajectory(plan: Plan, scenario: Scenario) -> JointTrajectory:
+    """The whole run's joint trajectory for ``plan``.
+
+    Raises:
+      InputError: naming the first sample that is unreachable, outside the
+        joint limits, or needs the joints faster than the UR5e allows.
+    """
+    dt = plan.dt
+    motion = scenario.motion
+    headings = plan_headings(plan, scenario.tool.gamma)
+    points = plan.positions()
+    hover = np.array([0.0, 0.0, motion.hover_height])
+    approach = max(2, int(math.ceil(motion.approach_time / dt)))
+    down = max(2, int(math.ceil(motion.touch_down_time / dt)))
+    up = max(2, int(math.ceil(motion.lift_off_time / dt)))
+
+    q_start = np.asarray(scenario.robot.initial_position, dtype=float)
+    (X_hover,) = tool0_targets(scenario, [points[0] + hover], [headings[0]])
+    q_hover = _solve_path(
+        [X_hover],
+        q_start,
+        _labels(
+            f"hovering {motion.hover_height * 1e3:.0f} mm above plan sample 0",
+            [points[0] + hover],
+            [plan.t[0]],
+        ),
+    )[0]
+    # A quintic move peaks at 1.875 times its mean speed: stretch the
+    # approach until that stays within the limit.
+    limit = 0.95 * SPEED_MARGIN * kinematics.VELOCITY_LIMIT
+    needed = 1.875 * float(np.max(np.abs(q_hover - q_start))) / limit
+    approach = max(approach, int(math.ceil(needed / dt)))
+    q_approach = _smooth_joint_move(q_start, q_hover, approach + 1)[:-1]
+
+    s = np.linspace(0.0, 1.0, down + 1)[:-1]
+    descent = [points[0] + hover * (1 - v) for v in s]
+    X_down = tool0_targets(scenario, descent, [headings[0]] * down)
+    times = (approach + np.arange(down)) * dt
+    q_down = _solve_path(
+        X_down, q_hover, _labels("touch-down", descent, times - times[-1] - dt)
+    )
+
+    X_draw = tool0_targets(scenario, points, headings)
+    labels = [
+        label.replace("plan", f"plan sample {k}", 1)
+        for k, label in enumerate(_labels("plan", points, plan.t))
+    ]
+    q_draw = _solve_path(X_draw, q_down[-1], labels)
+
+    s = np.linspace(0.0, 1.0, up + 1)[1:]
+    ascent = [points[-1] + hover * v for v in s]
+    X_up = tool0_targets(scenario, ascent, [headings[-1]] * up)
+    times = plan.t[-1] + np.arange(1, up + 1) * dt
+    q_up = _solve_path(X_up, q_draw[-1], _labels("lift-off", ascent, times))
+
+    q = np.vstack([q_approach, q_down, q_draw, q_up])
+    trajectory = JointTrajectory(
+        t=np.arange(len(q)) * dt,
+        q=q,
+        draw_start=approach + down,
+        draw_count=len(plan),
+    )
+    _check_speed(trajectory, plan)
+    return trajectory
+
+
+def _check_speed(trajectory: JointTrajectory, plan: Plan) -> None:
+    speed = np.abs(np.diff(trajectory.q, axis=0)) / trajectory.dt
+    limit = SPEED_MARGIN * kinematics.VELOCITY_LIMIT
+    rows, joints = np.nonzero(speed > limit)
+    if rows.size == 0:
+        return
+    k, j = int(rows[0]), int(joints[0])
+    where = f"at t = {trajectory.t[k + 1]:.3f} s of the run"
+    start = trajectory.draw_start
+    if start <= k + 1 < start + trajectory.draw_count:
+        i = k + 1 - start
+        where = f"at plan sample {i} (t = {plan.t[i]:.3f} s)"
+    raise InputError(
+        f"the motion needs {kinematics.JOINT_NAMES[j]} at "
+        f"{speed[k, j]:.3f} rad/s {where}, over the UR5e's "
+        f"{limit:.3f} rad/s ({SPEED_MARGIN:.0%} of its limit); slow the "
+        "stroke or turn psi more gently."
+    )

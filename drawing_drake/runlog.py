@@ -1,0 +1,270 @@
+"""Run logs: DESIGN.md's run directory, written and read by every source.
+
+A run directory holds ``run.yaml`` (format ``drawing-drake-run/1``, the
+source, tool, planning-model parameters, dt, iteration, seed, notes),
+``reference.csv``, ``plan.csv`` (what was commanded), ``measured.csv``
+(``t,x,y,z,psi,force``: the measured TCP in P and the normal force, N,
+positive when pressing), ``canvas.png`` with its ``camera.yaml``, and
+``widths.csv`` (``t,x,y,width``, NaN where not found). A simulated run may
+add ``truth.yaml``, which the diagnosis never reads.
+
+``write_run`` writes the directory atomically: it appears whole or not at
+all. ``read_run`` validates one and says what is missing or malformed.
+"""
+
+import dataclasses as dc
+from pathlib import Path
+
+import cv2
+import numpy as np
+from pydrake.common.yaml import (
+    yaml_dump,
+    yaml_dump_typed,
+    yaml_load,
+    yaml_load_typed,
+)
+
+from drawing_drake.config import PlanningModelConfig, ToolConfig
+from drawing_drake.csv_table import (
+    check_uniform_time,
+    format_table,
+    parse_table,
+)
+from drawing_drake.errors import InputError
+from drawing_drake.files import (
+    AtomicDirectory,
+    atomic_write_bytes,
+    atomic_write_text,
+)
+from drawing_drake.planning.plan import Plan, read_plan, write_plan
+from drawing_drake.stroke import (
+    ReferenceStroke,
+    read_reference,
+    write_reference,
+)
+
+FORMAT = "drawing-drake-run/1"
+SOURCES = ("sim", "hardware", "external")
+MEASURED_COLUMNS = ("t", "x", "y", "z", "psi", "force")
+WIDTH_COLUMNS = ("t", "x", "y", "width")
+REQUIRED_FILES = (
+    "run.yaml",
+    "reference.csv",
+    "plan.csv",
+    "measured.csv",
+    "canvas.png",
+    "camera.yaml",
+    "widths.csv",
+)
+
+
+class RunLogError(InputError):
+    """A run directory that is incomplete or malformed."""
+
+
+@dc.dataclass(kw_only=True)
+class RunInfo:
+    """``run.yaml``."""
+
+    # Always FORMAT.
+    format: str = FORMAT
+    # Where the run came from: sim, hardware or external.
+    source: str = "sim"
+    # The tool as the lab states it (d0: the sharpened tip it believes).
+    tool: ToolConfig = dc.field(default_factory=ToolConfig)
+    # The planning model's parameters the plan was made with.
+    planning_model: PlanningModelConfig = dc.field(
+        default_factory=PlanningModelConfig
+    )
+    # The plan's sample step (s).
+    dt: float = 0.008
+    # Iteration of the learning loop (0 for a single run).
+    iteration: int = 0
+    # Seed of the world's noise (sim) or of nothing.
+    seed: int = 0
+    # Free-form notes.
+    notes: str = ""
+
+
+@dc.dataclass
+class RunLog:
+    """A run, as its directory holds it.
+
+    Attributes:
+      info: ``run.yaml``.
+      reference, plan: the reference stroke and the commanded plan.
+      measured: ``measured.csv`` columns as arrays.
+      canvas: the camera image after the stroke (uint8, grey or BGR).
+      H_paper_from_image: 3x3 homography from pixel [u, v, 1] to P.
+      widths: ``widths.csv`` columns as arrays.
+      truth: the world's truth as YAML text (simulation only), or None.
+    """
+
+    info: RunInfo
+    reference: ReferenceStroke
+    plan: Plan
+    measured: dict
+    canvas: np.ndarray
+    H_paper_from_image: np.ndarray
+    widths: dict
+    truth: str | None = None
+
+
+def write_run(run: RunLog, directory) -> Path:
+    """Write ``run`` to ``directory`` (replacing it) atomically."""
+    _check_info(run.info, "run.yaml")
+    _check_homography(run.H_paper_from_image, "camera.yaml")
+    ok, png = cv2.imencode(".png", run.canvas)
+    if not ok:
+        raise RunLogError("canvas: OpenCV could not encode it as PNG.")
+    directory = Path(directory)
+    with AtomicDirectory(directory) as staging:
+        atomic_write_text(staging / "run.yaml", yaml_dump_typed(run.info))
+        write_reference(run.reference, staging / "reference.csv")
+        write_plan(run.plan, staging / "plan.csv")
+        atomic_write_text(
+            staging / "measured.csv",
+            format_table(run.measured, MEASURED_COLUMNS),
+        )
+        atomic_write_bytes(staging / "canvas.png", png.tobytes())
+        atomic_write_text(
+            staging / "camera.yaml",
+            yaml_dump(
+                {
+                    "H_paper_from_image": np.asarray(
+                        run.H_paper_from_image
+                    ).tolist()
+                }
+            ),
+        )
+        atomic_write_text(
+            staging / "widths.csv", format_table(run.widths, WIDTH_COLUMNS)
+        )
+        if run.truth is not None:
+            atomic_write_text(staging / "truth.yaml", run.truth)
+    return directory
+
+
+def read_run(directory, *, read_truth: bool = False) -> RunLog:
+    """Read and validate a run directory.
+
+    Args:
+      directory: the run directory.
+      read_truth: also read ``truth.yaml`` (tests and benchmarks only; the
+        diagnosis never does).
+
+    Raises:
+      RunLogError: naming every missing file, or the first malformed one.
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise RunLogError(f"{directory}: is not a directory.")
+    missing = [
+        name for name in REQUIRED_FILES if not (directory / name).is_file()
+    ]
+    if missing:
+        raise RunLogError(
+            f"{directory}: is not a complete run log; missing {missing} "
+            f"(a run log has {list(REQUIRED_FILES)})."
+        )
+    info = _read_info(directory / "run.yaml")
+    reference = read_reference(directory / "reference.csv")
+    plan = read_plan(directory / "plan.csv")
+    measured = _read_csv(
+        directory / "measured.csv", MEASURED_COLUMNS, uniform=True
+    )
+    widths = _read_csv(
+        directory / "widths.csv", WIDTH_COLUMNS, nan_columns=("width",)
+    )
+    for name, table in [("plan.csv", plan.table()), ("measured.csv", measured)]:
+        step = float(table["t"][1] - table["t"][0])
+        if abs(step - info.dt) > 1e-9 * info.dt:
+            raise RunLogError(
+                f"{directory / name}: its step {step!r} s differs from "
+                f"run.yaml's dt = {info.dt!r} s."
+            )
+    if len(widths["t"]) != len(reference):
+        raise RunLogError(
+            f"{directory / 'widths.csv'}: has {len(widths['t'])} rows; it "
+            f"needs one per reference sample ({len(reference)})."
+        )
+    canvas = cv2.imread(str(directory / "canvas.png"), cv2.IMREAD_UNCHANGED)
+    if canvas is None or canvas.size == 0:
+        raise RunLogError(
+            f"{directory / 'canvas.png'}: is not a readable image."
+        )
+    H = _read_homography(directory / "camera.yaml")
+    truth = None
+    if read_truth and (directory / "truth.yaml").is_file():
+        truth = (directory / "truth.yaml").read_text()
+    return RunLog(info, reference, plan, measured, canvas, H, widths, truth)
+
+
+def _read_info(path: Path) -> RunInfo:
+    try:
+        info = yaml_load_typed(schema=RunInfo, filename=str(path))
+    except Exception as error:
+        raise RunLogError(f"{path}: {error}") from None
+    _check_info(info, str(path))
+    return info
+
+
+def _check_info(info: RunInfo, source: str) -> None:
+    if info.format != FORMAT:
+        raise RunLogError(
+            f"{source}: format is {info.format!r}; this reader knows "
+            f"{FORMAT!r}."
+        )
+    if info.source not in SOURCES:
+        raise RunLogError(
+            f"{source}: source is {info.source!r}; valid sources are "
+            f"{list(SOURCES)}."
+        )
+    if not (info.dt > 0):
+        raise RunLogError(f"{source}: dt = {info.dt!r} s must be > 0.")
+
+
+def _read_csv(path: Path, columns, *, uniform=False, nan_columns=()) -> dict:
+    table, lines = parse_table(
+        path.read_bytes(),
+        columns,
+        source=str(path),
+        error=RunLogError,
+        nan_columns=nan_columns,
+        min_rows=2,
+    )
+    if uniform:
+
+        def where(i, column):
+            return f"{path}: line {lines[i]}, column '{column}'"
+
+        check_uniform_time(table["t"], where=where, error=RunLogError)
+    return table
+
+
+def _read_homography(path: Path) -> np.ndarray:
+    try:
+        data = yaml_load(filename=str(path))
+    except Exception as error:
+        raise RunLogError(f"{path}: not valid YAML ({error}).") from None
+    if not isinstance(data, dict) or "H_paper_from_image" not in data:
+        raise RunLogError(f"{path}: needs a key H_paper_from_image (3x3).")
+    try:
+        H = np.array(data["H_paper_from_image"], dtype=float)
+    except (TypeError, ValueError):
+        raise RunLogError(
+            f"{path}: H_paper_from_image is not a 3x3 list of numbers."
+        ) from None
+    _check_homography(H, str(path))
+    return H
+
+
+def _check_homography(H, source: str) -> None:
+    H = np.asarray(H, dtype=float)
+    if H.shape != (3, 3) or not np.all(np.isfinite(H)):
+        raise RunLogError(
+            f"{source}: H_paper_from_image has shape {H.shape}; it must be a "
+            "finite 3x3 matrix."
+        )
+    if abs(np.linalg.det(H)) < 1e-300 or np.linalg.cond(H) > 1e15:
+        raise RunLogError(f"{source}: H_paper_from_image is singular.")

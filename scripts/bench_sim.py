@@ -1,0 +1,105 @@
+#!/usr/bin/env python3
+"""Realtime factor of the simulated station drawing the paper's 4 s stroke.
+
+Plant, contact, wear and deposition (no camera): the paper's stroke drawn
+open loop on the default scenario, timed over the drawing alone (first to
+last plan sample) and over the whole run (approach, touch-down, drawing,
+lift-off). For comparison, in the same run: the MultibodyPlant UR5e alone
+under the same joint PD gains, with nothing else in the diagram, which is
+the floor any station on this plant pays. Goal: 10x realtime.
+
+    .venv/bin/python scripts/bench_sim.py [--repeat 3]
+"""
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import PdControllerGains
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from drawing_drake.experiments.station_run import run_on_station
+from drawing_drake.planning.nominal import nominal_plan
+from drawing_drake.scenario import HOME, Scenario
+from drawing_drake.station import add_ur5e_with_pencil
+from drawing_drake.stroke import paper_stroke
+
+
+def plant_alone(scenario: Scenario, seconds: float) -> float:
+    """Wall seconds per simulated second of the bare plant holding a move."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(
+            time_step=scenario.simulation.time_step,
+            discrete_contact_approximation="sap",
+        ),
+        builder,
+    )
+    instance, _ = add_ur5e_with_pencil(plant, scenario)
+    for index, p, d in zip(
+        plant.GetJointActuatorIndices(),
+        scenario.driver.kp,
+        scenario.driver.kd,
+        strict=True,
+    ):
+        plant.get_mutable_joint_actuator(index).set_controller_gains(
+            PdControllerGains(p=p, d=d)
+        )
+    plant.set_gravity_enabled(instance, False)
+    plant.Finalize()
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    plant.SetPositions(context, HOME)
+    target = np.array(HOME) + 0.2
+    plant.get_desired_state_input_port(instance).FixValue(
+        context, np.concatenate([target, np.zeros(6)])
+    )
+    plant.get_actuation_input_port(instance).FixValue(context, np.zeros(6))
+    start = time.perf_counter()
+    simulator.AdvanceTo(seconds)
+    return (time.perf_counter() - start) / seconds
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, "
+        f"{platform.python_implementation()} {platform.python_version()}"
+    )
+    scenario = Scenario()
+    reference = paper_stroke()
+    plan = nominal_plan(reference, scenario.tool, scenario.planning_model)
+    stroke = reference.duration
+    draws, totals = [], []
+    for _ in range(args.repeat):
+        run = run_on_station(scenario, plan, reference)
+        draws.append(run.draw_wall_time)
+        totals.append(run.wall_time)
+    draw, total = min(draws), min(totals)
+    floor = min(plant_alone(scenario, stroke) for _ in range(args.repeat))
+    print(f"paper stroke: {stroke:.2f} s drawn, {run.simulated_time:.2f} s run")
+    print(
+        f"station, drawing:  {draw:.3f} s wall -> {stroke / draw:5.1f}x "
+        "realtime (goal 10x)"
+    )
+    print(
+        f"station, whole run: {total:.3f} s wall -> "
+        f"{run.simulated_time / total:5.1f}x realtime"
+    )
+    print(
+        f"plant alone (peer floor): {floor * stroke:.3f} s for {stroke:.2f} s "
+        f"-> {1 / floor:5.1f}x realtime"
+    )
+    print(f"best of {args.repeat}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

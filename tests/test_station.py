@@ -1,0 +1,225 @@
+"""The simulated station: ports, the force law at the wrist, world effects."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drawing_drake import station, tool
+from drawing_drake.errors import InputError
+from drawing_drake.experiments.station_run import run_on_station
+from drawing_drake.planning.nominal import nominal_plan
+from drawing_drake.planning.plan import plan_from_states
+from drawing_drake.scenario import LoadScenario
+from drawing_drake.stroke import ReferenceStroke, line_stroke
+from drawing_drake.world import normal_force
+
+
+def test_ports_are_named_and_sized(fast_scenario):
+    diagram = station.MakeDrawingStation(fast_scenario)
+    inputs = {
+        diagram.get_input_port(i).get_name(): diagram.get_input_port(i).size()
+        for i in range(diagram.num_input_ports())
+    }
+    outputs = {
+        diagram.get_output_port(i).get_name(): diagram.get_output_port(i)
+        for i in range(diagram.num_output_ports())
+    }
+    assert inputs == {station.POSITION_COMMANDED: 6}
+    for name in station.STATION_PORTS[1:]:
+        assert name in outputs
+    sizes = {name: outputs[name].size() for name in station.STATION_PORTS[1:]}
+    assert sizes == {
+        station.POSITION_MEASURED: 6,
+        station.VELOCITY_ESTIMATED: 6,
+        station.TCP_POSE_MEASURED: 6,
+        station.TCP_FORCE_MEASURED: 6,
+        station.TIP_STATE_ESTIMATED: 3,
+    }
+    world = {n for n in outputs if n.startswith("world.")}
+    assert world == {
+        station.WORLD_CONTACT_FORCE,
+        station.WORLD_IN_CONTACT,
+        station.WORLD_TIP_POSITION,
+        station.WORLD_TIP_STATE,
+        station.WORLD_COVERAGE,
+    }
+
+
+def test_hardware_station_is_refused_clearly(fast_scenario):
+    with pytest.raises(InputError, match="hardware-interface station"):
+        station.MakeDrawingStation(fast_scenario, hardware=True)
+
+
+def _press_sweep(scenario, depths=(0.2e-3, 1.2e-3), seconds=4.0):
+    """A plan holding (0.1, 0.075) and sweeping the depth slowly."""
+    dt = 0.008
+    t = np.arange(int(seconds / dt) + 1) * dt
+    low, high = depths
+    depth = low + (high - low) * 0.5 * (1 - np.cos(2 * math.pi * t / seconds))
+    count = len(t)
+    x, y = np.full(count, 0.1), np.full(count, 0.075)
+    zeros = np.zeros(count)
+    plan = plan_from_states(t, x, y, -depth, zeros, zeros, zeros + 1e-3, zeros)
+    reference = ReferenceStroke(t, x, y, zeros)
+    return run_on_station(scenario, plan, reference)
+
+
+def test_wrist_force_follows_the_true_law_within_sensor_noise(fast_scenario):
+    run = _press_sweep(fast_scenario)
+    measured = run.log.measured
+    world = fast_scenario.world
+    # The law at the measured penetration (the world's paper is flat).
+    law = normal_force(-measured["z"], world.theta, world.theta0)
+    residual = measured["force"] - law
+    sigma = world.force_sensor.force_noise
+    pressing = law > 0.2
+    assert pressing.sum() > 400
+    # Over the paper experiment's range (about 0.4 to 2.3 N), the residual
+    # is the sensor's noise: its spread matches, its mean is zero within it.
+    assert law[pressing].min() < 0.5 and law[pressing].max() > 2.2
+    assert np.std(residual[pressing]) == pytest.approx(sigma, rel=0.25)
+    assert (
+        abs(np.mean(residual[pressing]))
+        < 4 * sigma / math.sqrt(pressing.sum()) + 0.005
+    )
+    # The arm deflects under load: once the touch-down's overshoot has
+    # settled (0.2 s), it presses less deep than commanded.
+    settled = pressing & (measured["t"] > 0.2)
+    assert np.all(-measured["z"][settled] < -run.log.plan.z[settled])
+
+
+STROKE = line_stroke(length=0.02, start=(0.08, 0.07), width=0.7e-3)
+
+
+def _stroke(scenario):
+    plan = nominal_plan(STROKE, scenario.tool, scenario.planning_model)
+    return run_on_station(scenario, plan, STROKE)
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    scenario = LoadScenario(scenario_text=FAST)
+    return _stroke(scenario)
+
+
+FAST = "motion: {approach_time: 0.5, touch_down_time: 0.2, lift_off_time: 0.2}"
+
+
+def _effect_run(text):
+    return _stroke(LoadScenario(scenario_text=FAST + "\n" + text))
+
+
+def _differences(run, baseline):
+    """Largest change of each signal from the effect-free run."""
+    a, b = run.log.measured, baseline.log.measured
+    pose = max(np.max(np.abs(a[k] - b[k])) for k in ("x", "y", "z"))
+    force = np.max(np.abs(run.true_force - baseline.true_force))
+    depth = np.max(
+        np.abs(run.true_tip_state[:, 0] - baseline.true_tip_state[:, 0])
+    )
+    return pose, force, depth
+
+
+def test_effect_free_run_follows_the_plan(baseline):
+    plan, measured = baseline.log.plan, baseline.log.measured
+    assert (
+        np.max(np.hypot(measured["x"] - plan.x, measured["y"] - plan.y)) < 1e-4
+    )
+    # Wear as the planning model predicts with the world's K_d = 1e-3 / N.
+    expected = 1.8e-3 + 1e-3 * baseline.true_force[:-1] @ np.hypot(
+        np.diff(baseline.true_tip_position[:, 0]),
+        np.diff(baseline.true_tip_position[:, 1]),
+    )
+    assert baseline.true_tip_state[-1, 0] == pytest.approx(expected, rel=2e-3)
+
+
+def test_surface_height_changes_force_along_the_paper_only(baseline):
+    # A 1 % slope along x: +0.2 mm over the 20 mm line.
+    run = _effect_run(
+        "world: {effects: {surface_height: {slope: [0.01, 0.0], "
+        "origin: [0.08, 0.07]}}}"
+    )
+    pose, force, _ = _differences(run, baseline)
+    change = run.true_force - baseline.true_force
+    x = run.true_tip_position[:, 0] - 0.08
+    # Force rises with x at theta * slope = 2000 N/m * 0.01 = 20 N/m.
+    middle = (x > 0.002) & (x < 0.018)
+    slope = np.polyfit(x[middle], change[middle], 1)[0]
+    assert slope == pytest.approx(20.0, rel=0.15)
+    assert pose < 5e-5  # The arm deflects a little more under more force.
+
+
+def test_force_nonlinearity_changes_force_not_pose(baseline):
+    run = _effect_run(
+        "world: {effects: {force_nonlinearity: !Saturating {max_force: 1.0}}}"
+    )
+    pose, force, _ = _differences(run, baseline)
+    # After touch-down (while the tip still moves in, damping adds to it),
+    # the saturated law holds the force under its 1 N cap.
+    pressing = baseline.true_force > 1.0
+    pressing[:5] = False
+    assert np.all(run.true_force[pressing] < 1.0)
+    assert force > 0.3
+    # Half a newton less moves the tip by the arm's compliance alone
+    # (about 17 N/mm): tens of micrometres, no more.
+    assert pose < 5e-5
+
+
+def test_wear_law_changes_wear_not_force_or_pose(baseline):
+    run = _effect_run(
+        "world: {effects: {wear_law: {force_exponent: 2.0, "
+        "reference_force: 1.0}}}"
+    )
+    pose, force, depth = _differences(run, baseline)
+    # F^2 wear at about 1.4 N: about 1.4x the linear law's wear.
+    wear = run.true_tip_state[-1, 0] - 1.8e-3
+    base = baseline.true_tip_state[-1, 0] - 1.8e-3
+    mean_force = np.mean(baseline.true_force[baseline.true_force > 0])
+    assert wear / base == pytest.approx(mean_force, rel=0.05)
+    assert force < 0.05 and pose < 5e-6
+
+
+def test_tip_offset_changes_width_from_the_first_sample(baseline):
+    run = _effect_run("world: {effects: {tip_offset: {offset: 0.2e-3}}}")
+    pose, force, depth = _differences(run, baseline)
+    assert depth == pytest.approx(0.2e-3, rel=1e-3)
+    alpha, beta = tool.ellipse_axes(2.0e-3, 5.45, math.radians(50))
+    assert run.true_tip_state[0, 1] == pytest.approx(alpha, rel=1e-3)
+    widths = run.log.widths["width"]
+    base = baseline.log.widths["width"]
+    valid = np.isfinite(widths) & np.isfinite(base)
+    assert np.all(widths[valid] > base[valid] + 0.05e-3)
+    assert force < 1e-6 and pose < 1e-9
+
+
+def test_tracking_lag_changes_pose_not_wear(baseline):
+    run = _effect_run(
+        "world: {effects: {tracking_lag: {gain_scale: 0.3, latency: 0.04}}}"
+    )
+    plan, measured = run.log.plan, run.log.measured
+    lag = np.hypot(measured["x"] - plan.x, measured["y"] - plan.y)
+    # 40 ms behind at 25 mm/s is 1 mm along the path; the softer gains add
+    # their own following error on top.
+    assert 1.0e-3 < np.median(lag) < 1.5e-3
+    base = baseline.log.measured
+    base_lag = np.hypot(base["x"] - plan.x, base["y"] - plan.y)
+    assert np.median(base_lag) < 1e-4
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("world: {effects: {tracking_lag: {gain_scale: 2.0}}}", "gain_scale"),
+        ("world: {effects: {tip_offset: {offset: 0.01}}}", "tip_offset"),
+        (
+            "world: {effects: {surface_height: {slope: [0.5, 0.0]}}}",
+            "slope",
+        ),
+        ("world: {theta: 100.0}", "world.theta"),
+        ("tool: {gamma_deg: 50}", "gamma_deg"),
+    ],
+)
+def test_bad_scenarios_are_named(text, message):
+    with pytest.raises(InputError, match=message):
+        LoadScenario(scenario_text=text)
