@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from drawing_drake import __version__
 from drawing_drake.errors import InputError
 
@@ -158,6 +160,42 @@ def _build_parser() -> argparse.ArgumentParser:
         "validate", help="check a reference.csv and describe it"
     )
     validate.add_argument("file", type=Path, help="reference.csv")
+
+    plan = commands.add_parser(
+        "plan",
+        help="plan a reference stroke with the paper's OCP (plan.csv)",
+    )
+    plan.add_argument(
+        "--reference", type=Path, required=True, help="reference.csv"
+    )
+    plan.add_argument(
+        "--scenario", type=Path, default=None, help="scenario YAML file"
+    )
+    plan.add_argument(
+        "--scenario-text", default=None, help="YAML overriding the scenario"
+    )
+    plan.add_argument(
+        "--solver",
+        choices=["scp", "snopt", "ipopt"],
+        default=None,
+        help="scp (default: Gauss-Newton over Clarabel), or SNOPT / IPOPT "
+        "polishing its solution",
+    )
+    plan.add_argument(
+        "--width-model",
+        choices=["paper", "swept"],
+        default=None,
+        help="the paper's max() law (default) or the exact swept width",
+    )
+    plan.add_argument(
+        "--allow-unreachable",
+        action="store_true",
+        help="plan the closest stroke when the tip cannot draw the reference",
+    )
+    plan.add_argument("--out", type=Path, required=True, help="plan.csv")
+    plan.add_argument(
+        "--stats", type=Path, default=None, help="stats.json to write"
+    )
 
     simulate = commands.add_parser(
         "simulate",
@@ -334,6 +372,47 @@ def _run_demo(args) -> int:
     return 0
 
 
+def _run_plan(args) -> int:
+    from drawing_drake.files import atomic_write_text
+    from drawing_drake.planning.ocp import plan_stroke
+    from drawing_drake.planning.plan import write_plan
+    from drawing_drake.scenario import LoadScenario
+    from drawing_drake.stroke import read_reference
+
+    scenario = LoadScenario(
+        filename=args.scenario, scenario_text=args.scenario_text
+    )
+    config = scenario.planner
+    if args.solver:
+        config.solver = args.solver
+    if args.width_model:
+        config.width_model = args.width_model
+    if args.allow_unreachable:
+        config.on_unreachable = "warn"
+    reference = read_reference(args.reference)
+    result = plan_stroke(
+        reference,
+        scenario.tool,
+        scenario.planning_model,
+        surface=scenario.surface_map,
+        config=config,
+    )
+    write_plan(result.plan, args.out)
+    stats = result.stats
+    if args.stats:
+        atomic_write_text(args.stats, json.dumps(stats, indent=2) + "\n")
+    error = result.plan.width - reference.width
+    print(
+        f"planned {len(reference)} samples with {stats['solver']} "
+        f"({stats['status']}): cost {stats['cost']:.6g}, width RMS error "
+        f"{float(np.sqrt(np.mean(error**2))) * 1e3:.4f} mm, force "
+        f"{result.plan.force.min():.2f}-{result.plan.force.max():.2f} N, "
+        f"{stats['build_time_s'] + stats['solve_time_s']:.3f} s\n"
+        f"wrote {args.out}" + (f" and {args.stats}" if args.stats else "")
+    )
+    return 0
+
+
 def _run_simulate(args) -> int:
     from drawing_drake.experiments.station_run import run_on_station
     from drawing_drake.measurement.raster import error_metric
@@ -409,6 +488,8 @@ def main(argv=None) -> int:
             return _run_stroke(args)
         if args.command == "simulate":
             return _run_simulate(args)
+        if args.command == "plan":
+            return _run_plan(args)
         return _run_demo(args)
     except InputError as error:
         print(f"drawing-drake: error: {error}", file=sys.stderr)

@@ -24,6 +24,8 @@ from drawing_drake.config import (
     validate_wear_law,
 )
 from drawing_drake.errors import InputError
+from drawing_drake.planning.ocp_problem import PlannerConfig, validate_planner
+from drawing_drake.planning.surface_map import SurfaceMap, validate_surface_map
 from drawing_drake.world import WorldConfig, validate_world
 
 #: Elbow up, wrist down, tool0's z at the table (rad).
@@ -150,6 +152,10 @@ class Scenario:
     planning_model: PlanningModelConfig = dc.field(
         default_factory=PlanningModelConfig
     )
+    # The planner's surface map z_ref(x, y): flat until one is fitted.
+    surface_map: SurfaceMap = dc.field(default_factory=SurfaceMap)
+    # The stroke planner's weights, bounds and solver.
+    planner: PlannerConfig = dc.field(default_factory=PlannerConfig)
     # The world's truth and effects: what the robot meets.
     world: WorldConfig = dc.field(default_factory=WorldConfig)
     driver: Ur5eSimDriver | Ur5eRtdeDriver = dc.field(
@@ -209,6 +215,8 @@ def dump_scenario(scenario: Scenario) -> str:
 def validate_scenario(scenario: Scenario) -> None:
     """Raise InputError naming the first field out of range."""
     validate_tool(scenario.tool)
+    validate_planner(scenario.planner)
+    validate_surface_map(scenario.surface_map)
     validate_world(scenario.world)
     validate_deposition(scenario.deposition)
     if scenario.world.effects.wear_law is not None:

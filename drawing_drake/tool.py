@@ -290,3 +290,16 @@ def fold_psi(psi):
     |sin psi|; the width laws above are written for psi in [0, pi/2].
     """
     return np.arccos(np.minimum(np.abs(np.cos(psi)), 1.0))
+
+
+def max_law_switch_angle(m, gamma) -> float:
+    """psi (rad) where the paper's max() law changes branch: atan(alpha/beta).
+
+    alpha / beta = m sqrt(1 + a^2) / sqrt(m^2 - a^2) does not depend on d,
+    so neither does this angle. On psi in [0, this angle] the law is
+    exactly alpha cos psi, a smooth branch that reaches every width the
+    other branch can (alpha >= beta): a planner may keep psi there and lose
+    nothing. 45 deg at gamma = 0.
+    """
+    alpha, beta = ellipse_axes(1.0, m, gamma)
+    return float(np.arctan2(alpha, beta))

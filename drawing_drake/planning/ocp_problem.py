@@ -1,0 +1,298 @@
+"""The paper's stroke OCP, condensed: its data, guess and reachability.
+
+The paper plans x̄ = [x, y, z, psi] as a single integrator to track
+s = [x, y, W]. Here the path x, y is held to the reference (the x, y weight
+of Q taken to its limit). The paper's metric V only concerns the width, and
+a free path lets an optimiser zig-zag the pencil to lengthen its path and
+wear the tip faster. With the path fixed, each step's length |dxy| is known,
+so the paper's wear d(t+1) = d(t) + K_d F(t) |dxy| is *linear* in z (F is
+linear in z), and the only nonlinearity left is the width
+
+    W = alpha(d) cos psi            (the paper's max() law), or
+    W = sqrt(alpha^2 cos^2 psi + beta^2 sin^2 psi)   (the swept law).
+
+The max() law's kink is removed exactly, not smoothed: its branch switch
+psi* = atan(alpha / beta) does not depend on d, and on psi in [0, psi*] the
+law is alpha cos psi, which reaches every width the other branch can. psi is
+kept there. At gamma = 0 the tip is round: psi is fixed at 0, where both
+laws give W = alpha.
+
+Decision variables (scaled for the solvers): z (mm), psi (rad), d (mm), one
+each per sample. Cost, integrated over time (each term times dt):
+
+    ((W - W_ref) / sigma_W)^2 + ((F - F_nom) / sigma_F)^2
+    + (vz / sigma_vz)^2 + (omega_psi / sigma_omega)^2
+
+subject to the wear dynamics, F_min <= F <= F_max (the rigid mount makes
+excess force a hard limit), |vz| <= vz_max, |omega_psi| <= omega_max and
+0 <= psi <= psi_max.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from drawing_drake import tool
+from drawing_drake.config import PlanningModelConfig, ToolConfig
+from drawing_drake.errors import InputError
+from drawing_drake.planning.nominal import rate_limited
+from drawing_drake.planning.surface_map import SurfaceMap
+from drawing_drake.stroke import ReferenceStroke
+
+SOLVERS = ("scp", "snopt", "ipopt")
+WIDTH_MODELS = ("paper", "swept")
+
+
+class PlanningError(InputError):
+    """A plan that cannot be made: unreachable, infeasible, or unsolved."""
+
+
+@dc.dataclass(kw_only=True)
+class PlannerConfig:
+    """The OCP's weights, bounds and solver."""
+
+    # scp (Gauss-Newton over Clarabel), snopt or ipopt.
+    solver: str = "scp"
+    # "paper" (max law) or "swept" (the ellipse's exact extent).
+    width_model: str = "paper"
+    # Width tolerance sigma_W (m): the cost's unit of width error.
+    width_tolerance: float = 1.0e-5
+    # Pull towards the nominal force (N, and its tolerance sigma_F, N); it
+    # settles the force where the width does not.
+    nominal_force: float = 1.5
+    force_tolerance: float = 2.0
+    # Rate tolerances sigma_vz (m/s) and sigma_omega (rad/s).
+    z_speed_tolerance: float = 1.0e-3
+    psi_rate_tolerance: float = 0.5
+    # Hard bounds: force (N), z speed (m/s), psi rate (rad/s).
+    min_force: float = 0.3
+    max_force: float = 4.0
+    max_z_speed: float = 0.02
+    max_psi_rate: float = 2.0
+    # Iteration limit and convergence tolerance (relative cost decrease).
+    max_iterations: int = 60
+    tolerance: float = 1.0e-9
+    # "error" refuses a reference the tip cannot draw; "warn" plans the
+    # best it can and logs why.
+    on_unreachable: str = "error"
+
+
+def validate_planner(config: PlannerConfig) -> None:
+    """Raise InputError naming the first field out of range."""
+    if config.solver not in SOLVERS:
+        raise InputError(
+            f"planner.solver = {config.solver!r}: valid solvers are "
+            f"{list(SOLVERS)}."
+        )
+    if config.width_model not in WIDTH_MODELS:
+        raise InputError(
+            f"planner.width_model = {config.width_model!r}: valid models are "
+            f"{list(WIDTH_MODELS)}."
+        )
+    for name in (
+        "width_tolerance",
+        "force_tolerance",
+        "z_speed_tolerance",
+        "psi_rate_tolerance",
+        "max_z_speed",
+        "max_psi_rate",
+        "tolerance",
+    ):
+        value = getattr(config, name)
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"planner.{name} = {value!r}: must be > 0.")
+    if not (0 < config.min_force < config.max_force):
+        raise InputError(
+            f"planner force bounds [{config.min_force!r}, "
+            f"{config.max_force!r}] N are infeasible: need 0 < min_force < "
+            "max_force."
+        )
+    if config.on_unreachable not in ("error", "warn"):
+        raise InputError(
+            f"planner.on_unreachable = {config.on_unreachable!r}: valid "
+            "values are ['error', 'warn']."
+        )
+
+
+@dc.dataclass(frozen=True)
+class StrokeProblem:
+    """The condensed OCP's data for one reference (SI unless noted).
+
+    Attributes:
+      reference: the reference stroke (N + 1 samples).
+      step: (N,) path length of each step |dxy| (m).
+      z_ref: (N + 1,) surface height under the path (m).
+      width_per_depth: (c_alpha, c_beta): ellipse axes per unit d.
+      psi_max: upper bound on psi (rad); 0 fixes psi at gamma = 0.
+      z_bounds: ((N + 1,), (N + 1,)) lower and upper z (m) from the force
+        bounds.
+    """
+
+    reference: ReferenceStroke
+    tool: ToolConfig
+    model: PlanningModelConfig
+    surface: SurfaceMap
+    config: PlannerConfig
+    step: np.ndarray
+    z_ref: np.ndarray
+    width_per_depth: tuple[float, float]
+    psi_max: float
+    z_bounds: tuple[np.ndarray, np.ndarray]
+
+    @property
+    def dt(self) -> float:
+        return self.reference.dt
+
+    @property
+    def size(self) -> int:
+        return len(self.reference)
+
+    def force(self, z):
+        """F (N) at heights z (m), by the planning model."""
+        return tool.contact_force(
+            z, self.z_ref, self.model.theta, self.model.theta0
+        )
+
+    def depth(self, z) -> np.ndarray:
+        """d (m) along the stroke for heights z (m): the linear wear."""
+        wear = self.model.K_d * self.force(z)[:-1] * self.step
+        return self.tool.d0 + np.concatenate([[0.0], np.cumsum(wear)])
+
+    def width(self, d, psi):
+        """The width law of the problem (m) for depth d (m), psi (rad)."""
+        c_alpha, c_beta = self.width_per_depth
+        if self.config.width_model == "swept":
+            return tool.swept_width(c_alpha * d, c_beta * d, psi)
+        return c_alpha * d * np.cos(psi)
+
+    def cost(self, z, psi) -> float:
+        """The objective at (z, psi); d follows from z."""
+        c = self.config
+        dt = self.dt
+        width = self.width(self.depth(z), psi)
+        terms = (
+            np.sum(((width - self.reference.width) / c.width_tolerance) ** 2)
+            + np.sum(
+                ((self.force(z) - c.nominal_force) / c.force_tolerance) ** 2
+            )
+            + np.sum((np.diff(z) / dt / c.z_speed_tolerance) ** 2)
+            + np.sum((np.diff(psi) / dt / c.psi_rate_tolerance) ** 2)
+        )
+        return float(dt * terms)
+
+
+def make_problem(
+    reference: ReferenceStroke,
+    tool_config: ToolConfig,
+    model: PlanningModelConfig,
+    surface: SurfaceMap,
+    config: PlannerConfig,
+) -> StrokeProblem:
+    """The condensed OCP for ``reference``; validates the inputs."""
+    validate_planner(config)
+    if not (math.isfinite(model.theta) and model.theta < 0):
+        raise PlanningError(
+            f"planning_model.theta = {model.theta!r} N/m: the force map needs "
+            "theta < 0 so that pressing in gives a positive force."
+        )
+    if not (math.isfinite(model.K_d) and model.K_d >= 0):
+        raise PlanningError(
+            f"planning_model.K_d = {model.K_d!r}: must be >= 0."
+        )
+    step = np.hypot(np.diff(reference.x), np.diff(reference.y))
+    z_ref = surface.height(reference.x, reference.y)
+    c_alpha, c_beta = tool.ellipse_axes(1.0, tool_config.m, tool_config.gamma)
+    if tool_config.gamma == 0:
+        psi_max = 0.0
+    elif config.width_model == "paper":
+        psi_max = tool.max_law_switch_angle(tool_config.m, tool_config.gamma)
+    else:
+        psi_max = math.pi / 2
+    theta, theta0 = model.theta, model.theta0
+    # theta < 0: more force is lower z.
+    lower = z_ref + (config.max_force - theta0) / theta
+    upper = z_ref + (config.min_force - theta0) / theta
+    return StrokeProblem(
+        reference=reference,
+        tool=tool_config,
+        model=model,
+        surface=surface,
+        config=config,
+        step=step,
+        z_ref=z_ref,
+        width_per_depth=(float(c_alpha), float(c_beta)),
+        psi_max=psi_max,
+        z_bounds=(lower, upper),
+    )
+
+
+def reachability_problems(problem: StrokeProblem) -> list[str]:
+    """Why the reference cannot be drawn, in numbers; empty if it can.
+
+    At each sample the tip can draw from the narrowest width of the least
+    worn tip (always at the force floor) to the widest of the most worn one
+    (always at the force limit).
+    """
+    reference = problem.reference
+    c_alpha, c_beta = problem.width_per_depth
+    d_low = problem.depth(problem.z_bounds[1])
+    d_high = problem.depth(problem.z_bounds[0])
+    widest = c_alpha * d_high
+    if problem.psi_max == 0:
+        narrowest = c_alpha * d_low
+    elif problem.config.width_model == "paper":
+        narrowest = c_alpha * d_low * math.cos(problem.psi_max)
+    else:
+        narrowest = c_beta * d_low
+    slack = 1e-6
+    gamma = math.degrees(problem.tool.gamma)
+    found = []
+    wide = np.flatnonzero(reference.width > widest + slack)
+    if wide.size:
+        k = int(wide[0])
+        need = reference.width[k] / c_alpha
+        found.append(
+            f"{reference.width[k] * 1e3:.3f} mm (sample {k}, t = "
+            f"{reference.t[k]:.3f} s) needs d >= {need * 1e3:.3f} mm at gamma"
+            f" = {gamma:.1f} deg; d0 = {problem.tool.d0 * 1e3:.3f} mm and at "
+            f"most {(d_high[k] - problem.tool.d0) * 1e3:.3f} mm of wear by "
+            f"then at the {problem.config.max_force:g} N force limit "
+            f"({wide.size} of {len(reference)} samples too wide)"
+        )
+    narrow = np.flatnonzero(reference.width < narrowest - slack)
+    if narrow.size:
+        k = int(narrow[0])
+        found.append(
+            f"{reference.width[k] * 1e3:.3f} mm (sample {k}, t = "
+            f"{reference.t[k]:.3f} s) is narrower than the "
+            f"{narrowest[k] * 1e3:.3f} mm the tip draws at its narrowest "
+            f"there (d = {d_low[k] * 1e3:.3f} mm, gamma = {gamma:.1f} deg) "
+            f"({narrow.size} of {len(reference)} samples too narrow)"
+        )
+    return found
+
+
+def initial_guess(problem: StrokeProblem):
+    """(z, psi): the path at the nominal force, psi drawing the width.
+
+    z gives the nominal force (within bounds); d follows it; psi inverts
+    the width law at that d, turning no faster than allowed.
+    """
+    c = problem.config
+    force = min(max(c.nominal_force, c.min_force), c.max_force)
+    z = problem.z_ref + (force - problem.model.theta0) / problem.model.theta
+    if problem.psi_max == 0:
+        return z, np.zeros(problem.size)
+    d = problem.depth(z)
+    c_alpha, c_beta = problem.width_per_depth
+    if c.width_model == "paper":
+        ratio = problem.reference.width / (c_alpha * d)
+        psi = np.arccos(np.clip(ratio, math.cos(problem.psi_max), 1.0))
+    else:
+        # W^2 = d^2 (ca^2 - (ca^2 - cb^2) sin^2 psi).
+        target = (problem.reference.width / d) ** 2
+        s2 = (c_alpha**2 - target) / (c_alpha**2 - c_beta**2)
+        psi = np.arcsin(np.sqrt(np.clip(s2, 0.0, 1.0)))
+    psi = rate_limited(psi, 0.9 * c.max_psi_rate, problem.dt)
+    return z, np.clip(psi, 0.0, problem.psi_max)

@@ -1,0 +1,206 @@
+#!/usr/bin/env python3
+"""The stroke planner against CasADi + IPOPT (exact Hessian), same problem.
+
+For the paper's stroke (right 5 cm at 1.0 mm, down 5 cm at 0.7 mm, 4 s) at
+N = 125, 250, 500, 1000 (dt = 4 s / N), with the default tool (gamma = 50
+deg) and planning model, this solves the condensed OCP of
+``drawing_drake.planning.ocp_problem`` with
+
+- the project's planner: ``scp`` (Gauss-Newton over Clarabel, in
+  MathematicalProgram), ``snopt`` and ``ipopt`` (each polishing the SCP);
+- the peer: the same variables, constraints, cost and initial guess in
+  CasADi, solved by IPOPT with exact Hessians (CasADi is the ``bench``
+  extra: pip install -e '.[bench]');
+
+and prints wall times (best of --repeat), iterations, costs and the ratios.
+Goal: the project within 2x of the peer at N = 500, never a worse optimum
+(a cost above the peer's by more than 1e-6 relative).
+
+    .venv/bin/python scripts/bench_ocp.py [--repeat 3] [--sizes 125 250 500]
+"""
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+
+from drawing_drake.config import PlanningModelConfig, ToolConfig
+from drawing_drake.planning.ocp import plan_stroke
+from drawing_drake.planning.ocp_problem import (
+    PlannerConfig,
+    initial_guess,
+    make_problem,
+)
+from drawing_drake.planning.surface_map import SurfaceMap
+from drawing_drake.stroke import paper_stroke
+
+MM = 1000.0
+
+
+def casadi_solve(problem):
+    """The condensed OCP in CasADi, IPOPT with exact Hessians."""
+    import casadi as ca
+
+    c = problem.config
+    n, dt = problem.size, problem.dt
+    theta, theta0, K_d = (
+        problem.model.theta,
+        problem.model.theta0,
+        problem.model.K_d,
+    )
+    c_alpha, _ = problem.width_per_depth
+    start = time.perf_counter()
+    z = ca.MX.sym("z_mm", n)
+    psi = ca.MX.sym("psi", n)
+    d = ca.MX.sym("d_mm", n)
+    x = ca.vertcat(z, psi, d)
+    force = theta * (z / MM - problem.z_ref) + theta0
+    width = c_alpha * d / MM * ca.cos(psi)
+    cost = dt * (
+        ca.sumsqr((width - problem.reference.width) / c.width_tolerance)
+        + ca.sumsqr((force - c.nominal_force) / c.force_tolerance)
+        + ca.sumsqr(ca.diff(z) / MM / dt / c.z_speed_tolerance)
+        + ca.sumsqr(ca.diff(psi) / dt / c.psi_rate_tolerance)
+    )
+    wear = d[1:] - d[:-1] - MM * K_d * problem.step * force[:-1]
+    constraints = ca.vertcat(wear, ca.diff(z), ca.diff(psi))
+    zero = np.zeros(n - 1)
+    z_rate = MM * c.max_z_speed * dt * np.ones(n - 1)
+    psi_rate = c.max_psi_rate * dt * np.ones(n - 1)
+    lower_g = np.concatenate([zero, -z_rate, -psi_rate])
+    upper_g = np.concatenate([zero, z_rate, psi_rate])
+    d0 = MM * problem.tool.d0
+    low_z, high_z = problem.z_bounds
+    lower_x = np.concatenate(
+        [MM * low_z, np.zeros(n), [d0], -np.inf * np.ones(n - 1)]
+    )
+    upper_x = np.concatenate(
+        [
+            MM * high_z,
+            problem.psi_max * np.ones(n),
+            [d0],
+            np.inf * np.ones(n - 1),
+        ]
+    )
+    solver = ca.nlpsol(
+        "ocp",
+        "ipopt",
+        {"x": x, "f": cost, "g": constraints},
+        {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.tol": 1e-8,
+            "ipopt.bound_relax_factor": 0.0,
+        },
+    )
+    z0, psi0 = initial_guess(problem)
+    guess = np.concatenate([MM * z0, psi0, MM * problem.depth(z0)])
+    built = time.perf_counter()
+    result = solver(
+        x0=guess, lbx=lower_x, ubx=upper_x, lbg=lower_g, ubg=upper_g
+    )
+    solved = time.perf_counter()
+    stats = solver.stats()
+    v = np.asarray(result["x"]).ravel()
+    z_opt, psi_opt = v[:n] / MM, v[n : 2 * n]
+    return {
+        "time": solved - start,
+        "solve": solved - built,
+        "iterations": stats.get("iter_count", -1),
+        "cost": problem.cost(z_opt, psi_opt),
+        "status": stats.get("return_status", "?"),
+    }
+
+
+def project_solve(reference, solver):
+    start = time.perf_counter()
+    try:
+        result = plan_stroke(
+            reference,
+            ToolConfig(),
+            PlanningModelConfig(),
+            config=PlannerConfig(solver=solver),
+        )
+    except Exception as error:  # Reported, not hidden: the bench goes on.
+        return {
+            "time": time.perf_counter() - start,
+            "iterations": -1,
+            "cost": float("nan"),
+            "status": f"failed: {str(error)[:60]}",
+        }
+    stats = result.stats
+    return {
+        "time": time.perf_counter() - start,
+        "iterations": stats["iterations"],
+        "cost": stats["cost"],
+        "status": stats["status"],
+    }
+
+
+def best_of(function, repeat):
+    runs = [function() for _ in range(repeat)]
+    return min(runs, key=lambda r: r["time"])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument(
+        "--sizes", type=int, nargs="+", default=[125, 250, 500, 1000]
+    )
+    parser.add_argument(
+        "--solvers", nargs="+", default=["scp", "snopt", "ipopt"]
+    )
+    args = parser.parse_args()
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, "
+        f"{platform.python_implementation()} {platform.python_version()}"
+    )
+    header = (
+        f"{'N':>5} {'method':<16} {'time s':>8} {'iters':>6} {'cost':>14} "
+        f"{'x peer':>7} {'cost vs peer':>13}  status"
+    )
+    print(header)
+    print("-" * len(header))
+    for size in args.sizes:
+        reference = paper_stroke(dt=4.0 / size)
+        problem = make_problem(
+            reference,
+            ToolConfig(),
+            PlanningModelConfig(),
+            SurfaceMap(),
+            PlannerConfig(),
+        )
+        peer = best_of(lambda p=problem: casadi_solve(p), args.repeat)
+        rows = [("casadi+ipopt", peer)]
+        for solver in args.solvers:
+            repeat = args.repeat if solver == "scp" else 1
+            rows.append(
+                (
+                    f"drake {solver}",
+                    best_of(
+                        lambda s=solver, r=reference: project_solve(r, s),
+                        repeat,
+                    ),
+                )
+            )
+        for name, row in rows:
+            ratio = row["time"] / peer["time"]
+            relative = (row["cost"] - peer["cost"]) / peer["cost"]
+            iterations = row["iterations"]
+            print(
+                f"{size:>5} {name:<16} {row['time']:8.3f} {iterations:>6} "
+                f"{row['cost']:14.8f} {ratio:7.2f} {relative:+13.2e}  "
+                f"{row['status']}"
+            )
+    print(
+        f"best of {args.repeat} for casadi and scp, one run for snopt and "
+        "ipopt; 'x peer' is time over the peer's, 'cost vs peer' relative."
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,238 @@
+"""The stroke planner against independent computations."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from drawing_drake import tool
+from drawing_drake.cli import main
+from drawing_drake.config import PlanningModelConfig, ToolConfig
+from drawing_drake.errors import InputError
+from drawing_drake.planning.ocp import plan_stroke
+from drawing_drake.planning.ocp_problem import PlannerConfig, PlanningError
+from drawing_drake.stroke import (
+    ReferenceStroke,
+    line_stroke,
+    paper_stroke,
+    write_reference,
+)
+
+MODEL = PlanningModelConfig()
+TILTED = ToolConfig()
+
+
+@pytest.fixture(scope="module")
+def paper_plan():
+    return plan_stroke(paper_stroke(), TILTED, MODEL)
+
+
+def test_plan_is_consistent_with_its_own_model(paper_plan):
+    plan = paper_plan.plan
+    dt = plan.dt
+    # States from the plan's inputs (the single integrator)...
+    for state, rate in [
+        ("x", "vx"),
+        ("y", "vy"),
+        ("z", "vz"),
+        ("psi", "omega_psi"),
+    ]:
+        integrated = getattr(plan, state)[0] + np.concatenate(
+            [[0.0], np.cumsum(getattr(plan, rate)[:-1] * dt)]
+        )
+        assert integrated == pytest.approx(
+            getattr(plan, state), rel=1e-9, abs=1e-12
+        )
+    # ...then force, wear and width, step by step with tool.py.
+    force = tool.contact_force(plan.z, 0.0, MODEL.theta, MODEL.theta0)
+    assert force == pytest.approx(plan.force, rel=1e-9)
+    d = [TILTED.d0]
+    for k in range(len(plan) - 1):
+        step = math.hypot(plan.x[k + 1] - plan.x[k], plan.y[k + 1] - plan.y[k])
+        d.append(tool.wear_step(d[-1], force[k], step, MODEL.K_d))
+    assert np.array(d) == pytest.approx(plan.d, rel=1e-9)
+    alpha, beta = tool.ellipse_axes(plan.d, TILTED.m, TILTED.gamma)
+    width = tool.deposition_width(alpha, beta, plan.psi)
+    assert width == pytest.approx(plan.width, rel=1e-9)
+
+
+def test_gamma50_tracks_width_and_path(paper_plan):
+    plan, reference = paper_plan.plan, paper_stroke()
+    worn_in = slice(50, None)  # After 0.4 s.
+    error = plan.width[worn_in] - reference.width[worn_in]
+    assert np.sqrt(np.mean(error**2)) < 0.05e-3
+    assert np.max(np.hypot(plan.x - reference.x, plan.y - reference.y)) < 0.1e-3
+    # psi stays on the max() law's cos branch; force within its bounds.
+    switch = tool.max_law_switch_angle(TILTED.m, TILTED.gamma)
+    assert np.all(plan.psi >= -1e-9) and np.all(plan.psi <= switch + 1e-9)
+    assert plan.force.min() >= 0.3 - 1e-9 and plan.force.max() <= 4.0 + 1e-9
+    assert np.max(np.abs(plan.omega_psi)) <= 2.0 + 1e-6
+
+
+def test_second_solver_reaches_the_same_optimum():
+    reference = paper_stroke(leg=0.01)
+    scp = plan_stroke(reference, TILTED, MODEL)
+    snopt = plan_stroke(
+        reference, TILTED, MODEL, config=PlannerConfig(solver="snopt")
+    )
+    ipopt = plan_stroke(
+        reference, TILTED, MODEL, config=PlannerConfig(solver="ipopt")
+    )
+    for other in (snopt, ipopt):
+        assert other.stats["cost"] <= scp.stats["cost"] * (1 + 1e-9)
+        assert other.stats["cost"] == pytest.approx(scp.stats["cost"], rel=1e-4)
+        assert other.plan.width == pytest.approx(scp.plan.width, abs=2e-6)
+
+
+def test_gamma0_is_the_least_squares_optimum_computed_here():
+    # A round tip, psi fixed: the OCP is linear least squares in z when no
+    # bound is active. Build and solve its normal equations independently.
+    round_tip = ToolConfig(gamma=0.0, d0=1.8e-3)
+    c_alpha = 2.0 / round_tip.m  # Diameter per unit depth at gamma = 0.
+    base = line_stroke(length=0.02, width=c_alpha * 1.8e-3)
+    width = c_alpha * 1.8e-3 + np.zeros(len(base))  # The sharpened tip.
+    reference = ReferenceStroke(base.t, base.x, base.y, width)
+    # Wear makes the line a little wider than wanted: plan the closest.
+    config = PlannerConfig(on_unreachable="warn")
+    result = plan_stroke(reference, round_tip, MODEL, config=config)
+    n, dt = len(reference), reference.dt
+    theta, K_d = MODEL.theta, MODEL.K_d
+    step = np.hypot(np.diff(reference.x), np.diff(reference.y))
+    # d = d0 + K_d cumsum(theta z L): rows of d in z.
+    D = np.zeros((n, n))
+    for t in range(1, n):
+        D[t, :t] = K_d * theta * step[:t]
+    rows, rhs = [], []
+    w = math.sqrt(dt)
+    rows.append(w * c_alpha * D / config.width_tolerance)
+    rhs.append(w * (width - c_alpha * round_tip.d0) / config.width_tolerance)
+    rows.append(w * theta * np.eye(n) / config.force_tolerance)
+    rhs.append(w * np.full(n, config.nominal_force) / config.force_tolerance)
+    difference = np.diff(np.eye(n), axis=0)
+    rows.append(w * difference / dt / config.z_speed_tolerance)
+    rhs.append(np.zeros(n - 1))
+    z, *_ = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)
+    force = theta * z
+    assert force.min() > 0.3 and force.max() < 4.0  # No bound active.
+    assert result.plan.z == pytest.approx(z, rel=1e-6, abs=1e-10)
+    assert np.all(result.plan.psi == 0.0)
+
+
+def test_gamma0_draws_one_width_only():
+    round_tip = ToolConfig(gamma=0.0)
+    result = plan_stroke(
+        paper_stroke(),
+        round_tip,
+        MODEL,
+        config=PlannerConfig(on_unreachable="warn"),
+    )
+    plan = result.plan
+    assert np.all(plan.psi == 0.0)  # psi does not matter for a round tip.
+    # The width only grows with wear: it cannot go 1.0 mm then 0.7 mm.
+    assert np.all(np.diff(plan.width) >= -1e-12)
+    first, second = plan.width[:250], plan.width[250:]
+    assert np.max(np.abs(first - 1.0e-3)) > 0.2e-3
+    assert np.min(second) >= np.max(first) - 1e-12
+    assert result.stats["unreachable"]
+
+
+def test_warm_start_from_the_last_plan(paper_plan):
+    again = plan_stroke(
+        paper_stroke(), TILTED, MODEL, warm_start=paper_plan.plan
+    )
+    assert again.stats["cost"] <= paper_plan.stats["cost"] * (1 + 1e-9)
+    assert again.stats["iterations"] <= paper_plan.stats["iterations"]
+
+
+def test_unreachable_widths_get_numbers():
+    blunt = ToolConfig(d0=0.5e-3)
+    with pytest.raises(PlanningError) as info:
+        plan_stroke(paper_stroke(), blunt, MODEL)
+    message = str(info.value)
+    assert "1.000 mm (sample 0, t = 0.000 s) needs d >= 1.668 mm" in message
+    assert "gamma = 50.0 deg; d0 = 0.500 mm" in message
+    wide = ToolConfig(d0=4.0e-3)
+    with pytest.raises(PlanningError, match="narrower than"):
+        plan_stroke(paper_stroke(), wide, MODEL)
+
+
+def test_bad_bounds_are_named():
+    with pytest.raises(InputError, match="infeasible"):
+        plan_stroke(
+            paper_stroke(),
+            TILTED,
+            MODEL,
+            config=PlannerConfig(min_force=5.0, max_force=4.0),
+        )
+
+
+def test_plan_command_writes_plan_and_stats(tmp_path, capsys):
+    reference = write_reference(paper_stroke(leg=0.01), tmp_path / "ref.csv")
+    out, stats = tmp_path / "plan.csv", tmp_path / "stats.json"
+    code = main(
+        [
+            "plan",
+            "--reference",
+            str(reference),
+            "--out",
+            str(out),
+            "--stats",
+            str(stats),
+        ]
+    )
+    assert code == 0
+    data = json.loads(stats.read_text())
+    for key in (
+        "solver",
+        "status",
+        "success",
+        "cost",
+        "iterations",
+        "build_time_s",
+        "solve_time_s",
+        "N",
+        "model",
+        "weights",
+    ):
+        assert key in data
+    assert set(data["model"]) >= {
+        "m",
+        "gamma",
+        "d0",
+        "theta",
+        "theta0",
+        "K_d",
+        "dt",
+        "surface_map",
+    }
+    assert data["N"] == 100
+
+
+@pytest.mark.parametrize(
+    "content, extra, message",
+    [
+        ("t,x,y\n0,0,0\n", [], "missing column(s) ['width']"),
+        (None, ["--scenario-text", "tool: {d0: 0.0005}"], "unreachable"),
+        (
+            None,
+            ["--scenario-text", "planner: {min_force: 5.0, max_force: 1.0}"],
+            "infeasible",
+        ),
+    ],
+)
+def test_plan_bad_input_exits_2_and_writes_nothing(
+    tmp_path, capsys, content, extra, message
+):
+    reference = tmp_path / "ref.csv"
+    if content is None:
+        write_reference(paper_stroke(leg=0.01), reference)
+    else:
+        reference.write_text(content)
+    out = tmp_path / "plan.csv"
+    assert (
+        main(["plan", "--reference", str(reference), "--out", str(out), *extra])
+        == 2
+    )
+    assert message in capsys.readouterr().err
+    assert not out.exists()
