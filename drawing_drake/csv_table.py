@@ -95,6 +95,15 @@ def parse_table(
     return {name: array[:, k] for k, name in enumerate(columns)}, lines
 
 
+def freeze_columns(record, columns) -> None:
+    """Make ``record``'s ``columns`` read-only float arrays (frozen dataclass
+    ``__post_init__`` helper)."""
+    for name in columns:
+        array = np.array(getattr(record, name), dtype=float)
+        array.flags.writeable = False
+        object.__setattr__(record, name, array)
+
+
 def format_table(table: dict, columns) -> str:
     """CSV text of ``table``'s ``columns``; floats round-trip exactly."""
     columns = tuple(columns)

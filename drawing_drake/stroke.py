@@ -17,6 +17,7 @@ import numpy as np
 from drawing_drake.csv_table import (
     check_uniform_time,
     format_table,
+    freeze_columns,
     parse_table,
 )
 from drawing_drake.errors import StrokeFileError
@@ -43,10 +44,7 @@ class ReferenceStroke:
     width: np.ndarray
 
     def __post_init__(self):
-        for name in COLUMNS:
-            array = np.array(getattr(self, name), dtype=float)
-            array.flags.writeable = False
-            object.__setattr__(self, name, array)
+        freeze_columns(self, COLUMNS)
         _check_arrays(self.t, self.x, self.y, self.width, source="stroke")
 
     def __len__(self) -> int:

@@ -12,10 +12,8 @@ from drawing_drake import tool
 from drawing_drake.cli import main
 from drawing_drake.config import PlanningModelConfig, ToolConfig
 from drawing_drake.errors import InputError
-from drawing_drake.experiments.open_loop import (
-    fixed_psi_for_width,
-    run_open_loop,
-)
+from drawing_drake.experiments.open_loop import run_open_loop
+from drawing_drake.planning.nominal import fixed_psi_for_width
 from drawing_drake.stroke import paper_stroke
 
 
@@ -40,7 +38,7 @@ def test_fixed_psi_draws_the_first_width():
 
 
 def test_deposited_width_is_the_swept_width_of_the_worn_tip(paper_run):
-    psi = paper_run.motion.signals[4]
+    psi = paper_run.plan.psi
     alpha, beta = paper_run.axes.T
     expected = tool.swept_width(alpha, beta, psi)
     measured = paper_run.deposited_width
@@ -49,9 +47,18 @@ def test_deposited_width_is_the_swept_width_of_the_worn_tip(paper_run):
     assert valid.sum() > 450
     # 1.5 alpha (1.75 mm, 8.7 samples) from each end and the corner.
     assert np.all(~valid[:8]) and np.all(~valid[-8:]) and not valid[250]
-    # The raster holds the ellipse a step back (its axes update at the
-    # step's start): within one step's wear, 0.1 um, plus raster error.
-    assert measured[valid] == pytest.approx(expected[valid], abs=0.3e-6)
+    # Where psi is steady the raster holds the ellipse a step back (its
+    # axes update at the step's start): within one step's wear, 0.1 um,
+    # plus raster error.
+    steady = valid & (np.abs(paper_run.plan.omega_psi) < 1e-9)
+    steady[1:] &= steady[:-1]
+    assert steady.sum() > 350
+    assert measured[steady] == pytest.approx(expected[steady], abs=0.3e-6)
+    # Where the lean turns near the corner, the turning rim sweeps graphite
+    # across neighbouring cross-sections: within 0.5 % of the instantaneous
+    # extent.
+    turning = valid & ~steady
+    assert measured[turning] == pytest.approx(expected[turning], rel=5e-3)
     # ...which the paper's max() law under-reads at this psi.
     assert np.all(measured[valid] > paper_run.model_width[valid] * 1.02)
 

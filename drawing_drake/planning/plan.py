@@ -15,6 +15,7 @@ from drawing_drake import tool
 from drawing_drake.csv_table import (
     check_uniform_time,
     format_table,
+    freeze_columns,
     parse_table,
 )
 from drawing_drake.errors import InputError
@@ -49,10 +50,7 @@ class Plan:
     width: np.ndarray
 
     def __post_init__(self):
-        for name in COLUMNS:
-            array = np.array(getattr(self, name), dtype=float)
-            array.flags.writeable = False
-            object.__setattr__(self, name, array)
+        freeze_columns(self, COLUMNS)
         _check(self, source="plan")
 
     def __len__(self) -> int:
