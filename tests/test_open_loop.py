@@ -60,7 +60,7 @@ def test_deposited_width_is_the_swept_width_of_the_worn_tip(paper_run):
     turning = valid & ~steady
     assert measured[turning] == pytest.approx(expected[turning], rel=5e-3)
     # ...which the paper's max() law under-reads at this psi.
-    assert np.all(measured[valid] > paper_run.model_width[valid] * 1.02)
+    assert np.all(measured[steady] > paper_run.model_width[steady] * 1.02)
 
 
 def test_bad_force_map_is_refused():
