@@ -63,11 +63,25 @@ class PlanResult:
 
 
 @dc.dataclass
+class _Inequality:
+    """A block of inequality rows the SCP may leave out while inactive."""
+
+    binding: object
+    lower: np.ndarray
+    upper: np.ndarray
+    # Row values from (z_mm, psi).
+    values: object
+    # A row within this of a bound counts as near activity.
+    margin: np.ndarray
+
+
+@dc.dataclass
 class _Program:
     prog: MathematicalProgram
     z: np.ndarray  # z (mm)
     psi: np.ndarray | None  # psi (rad), None when fixed at 0
     d: np.ndarray  # d (mm)
+    inequalities: list = dc.field(default_factory=list)
 
 
 def _difference(n: int) -> sparse.csc_matrix:
@@ -90,11 +104,34 @@ def _build_linear_part(problem: StrokeProblem) -> _Program:
     z = prog.NewContinuousVariables(n, "z_mm")
     d = prog.NewContinuousVariables(n, "d_mm")
     psi = None
+    inequalities = []
+
+    def inequality(binding, low, high, values, fraction):
+        low = np.broadcast_to(
+            np.asarray(low, float), (binding.evaluator().num_constraints(),)
+        ).copy()
+        high = np.broadcast_to(np.asarray(high, float), low.shape).copy()
+        inequalities.append(
+            _Inequality(binding, low, high, values, fraction * (high - low))
+        )
+
     if problem.psi_max > 0:
         psi = prog.NewContinuousVariables(n, "psi")
-        prog.AddBoundingBoxConstraint(0.0, problem.psi_max, psi)
+        inequality(
+            prog.AddBoundingBoxConstraint(0.0, problem.psi_max, psi),
+            0.0,
+            problem.psi_max,
+            lambda z_mm, p: p,
+            0.1,
+        )
     lower, upper = problem.z_bounds
-    prog.AddBoundingBoxConstraint(_MM * lower, _MM * upper, z)
+    inequality(
+        prog.AddBoundingBoxConstraint(_MM * lower, _MM * upper, z),
+        _MM * lower,
+        _MM * upper,
+        lambda z_mm, p: z_mm,
+        0.2,
+    )
     d0 = _MM * problem.tool.d0
     prog.AddBoundingBoxConstraint(d0, d0, d[0])
     # Wear, in mm: d[t+1] - d[t] - K_d L theta z[t] = K_d L (theta0 - theta
@@ -108,8 +145,14 @@ def _build_linear_part(problem: StrokeProblem) -> _Program:
     )
     # Rates.
     limit = _MM * c.max_z_speed * dt
-    prog.AddLinearConstraint(
-        D, -limit * np.ones(n - 1), limit * np.ones(n - 1), z
+    inequality(
+        prog.AddLinearConstraint(
+            D, -limit * np.ones(n - 1), limit * np.ones(n - 1), z
+        ),
+        -limit,
+        limit,
+        lambda z_mm, p: np.diff(z_mm),
+        0.25,
     )
     # Fixed costs on z: force pull and z speed, integrated over time.
     k_force = theta / _MM / c.force_tolerance
@@ -123,8 +166,14 @@ def _build_linear_part(problem: StrokeProblem) -> _Program:
     prog.AddQuadraticCost(Q, b, dt * float(offset @ offset), z, is_convex=True)
     if psi is not None:
         limit = c.max_psi_rate * dt
-        prog.AddLinearConstraint(
-            D, -limit * np.ones(n - 1), limit * np.ones(n - 1), psi
+        inequality(
+            prog.AddLinearConstraint(
+                D, -limit * np.ones(n - 1), limit * np.ones(n - 1), psi
+            ),
+            -limit,
+            limit,
+            lambda z_mm, p: np.diff(p),
+            0.25,
         )
         k_psi = 1.0 / (dt * c.psi_rate_tolerance)
         prog.AddQuadraticCost(
@@ -142,7 +191,7 @@ def _build_linear_part(problem: StrokeProblem) -> _Program:
             d,
             is_convex=True,
         )
-    return _Program(prog, z, psi, d)
+    return _Program(prog, z, psi, d, inequalities)
 
 
 def _width_and_gradient(problem, d_mm, psi):
@@ -233,6 +282,47 @@ def _psd_2x2(H):
     return np.where(bad[:, None, None], projected, H)
 
 
+def _solve_working_set(solver, program, guess, options, points, problem):
+    """Solve the QP with only the inequality rows near activity.
+
+    Rows far from their bounds at the current point (and at the last QP's
+    solution) are left out (bounds set to infinity, which the conic parse
+    drops); any row the solution then violates is put back and the QP
+    solved again, so the answer is the full QP's.
+    """
+    near = []
+    for inequality in program.inequalities:
+        mask = np.zeros(inequality.lower.shape, dtype=bool)
+        for z_mm, psi in points:
+            values = inequality.values(z_mm, psi)
+            mask |= values < inequality.lower + inequality.margin
+            mask |= values > inequality.upper - inequality.margin
+        near.append(mask)
+    for _ in range(8):
+        for inequality, mask in zip(program.inequalities, near, strict=True):
+            evaluator = inequality.binding.evaluator()
+            evaluator.UpdateLowerBound(
+                np.where(mask, inequality.lower, -np.inf)
+            )
+            evaluator.UpdateUpperBound(np.where(mask, inequality.upper, np.inf))
+        result = solver.Solve(program.prog, guess, options)
+        _check(result, "Clarabel", problem, program.prog)
+        z_mm = result.GetSolution(program.z)
+        psi = result.GetSolution(program.psi)
+        added = False
+        for inequality, mask in zip(program.inequalities, near, strict=True):
+            values = inequality.values(z_mm, psi)
+            broken = (values < inequality.lower - 1e-9) | (
+                values > inequality.upper + 1e-9
+            )
+            if np.any(broken & ~mask):
+                mask |= broken
+                added = True
+        if not added:
+            return result
+    return result
+
+
 def _solve_scp(problem: StrokeProblem, z0, psi0):
     """Gauss-Newton SCP; returns (z m, psi, iterations, status)."""
     program = _build_linear_part(problem)
@@ -259,6 +349,7 @@ def _solve_scp(problem: StrokeProblem, z0, psi0):
     solver = ClarabelSolver()
     loose, tight = _clarabel_options(1e-7), _clarabel_options(1e-10)
     options = loose
+    points = []
     status = "iteration limit"
     iteration = 0
     for iteration in range(1, c.max_iterations + 1):  # noqa: B007
@@ -273,10 +364,13 @@ def _solve_scp(problem: StrokeProblem, z0, psi0):
         prog.SetDecisionVariableValueInVector(program.z, _MM * z, guess)
         prog.SetDecisionVariableValueInVector(program.psi, psi, guess)
         prog.SetDecisionVariableValueInVector(program.d, d_mm, guess)
-        result = solver.Solve(prog, guess, options)
-        _check(result, "Clarabel", problem, prog)
+        points.append((_MM * z, psi))
+        result = _solve_working_set(
+            solver, program, guess, options, points, problem
+        )
         z_new = result.GetSolution(program.z) / _MM
         psi_new = result.GetSolution(program.psi)
+        points = [(_MM * z_new, psi_new)]
         step = 1.0
         while True:
             z_try = z + step * (z_new - z)
