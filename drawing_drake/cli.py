@@ -242,6 +242,58 @@ def _build_parser() -> argparse.ArgumentParser:
         "--out", type=Path, required=True, help="run directory to write"
     )
 
+    measure = commands.add_parser(
+        "measure", help="measure stroke widths in a photograph (widths.csv)"
+    )
+    measure.add_argument("--image", type=Path, required=True, help="photo")
+    measure.add_argument(
+        "--camera", type=Path, required=True, help="camera.yaml"
+    )
+    measure.add_argument(
+        "--reference", type=Path, required=True, help="reference.csv"
+    )
+    measure.add_argument("--out", type=Path, required=True, help="widths.csv")
+    measure.add_argument(
+        "--overlay", type=Path, default=None, help="overlay.png to write"
+    )
+    measure.add_argument(
+        "--method",
+        choices=["subpixel", "contour"],
+        default="subpixel",
+        help="grey-level profiles (default) or the paper's contour",
+    )
+
+    camera = commands.add_parser(
+        "camera", help="the calibration marker sheet and camera.yaml"
+    )
+    camera_commands = camera.add_subparsers(
+        dest="camera_command", required=True
+    )
+    markers = camera_commands.add_parser(
+        "markers", help="the marker sheet to print and stick on the table"
+    )
+    markers.add_argument("--out", type=Path, required=True, help="sheet.png")
+    markers.add_argument(
+        "--dpi", type=_finite, default=300.0, help="print resolution"
+    )
+    calibrate = camera_commands.add_parser(
+        "calibrate",
+        help="camera.yaml from the markers in a photo (or four corners)",
+    )
+    calibrate.add_argument("--image", type=Path, required=True, help="photo")
+    calibrate.add_argument(
+        "--corners",
+        type=_finite,
+        nargs=8,
+        metavar="U_V",
+        default=None,
+        help="pixels of the sheet's corners: lower-left, lower-right, "
+        "upper-right, upper-left (u v each), instead of the markers",
+    )
+    calibrate.add_argument(
+        "--out", type=Path, required=True, help="camera.yaml to write"
+    )
+
     demo = commands.add_parser(
         "demo",
         help=(
@@ -413,6 +465,108 @@ def _run_plan(args) -> int:
     return 0
 
 
+def _read_image(path: Path) -> np.ndarray:
+    import cv2
+
+    if not path.is_file():
+        raise InputError(f"{path}: no such image file.")
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None or image.size == 0:
+        raise InputError(f"{path}: is not an image OpenCV can read.")
+    return image[:, :, ::-1].copy()
+
+
+def _run_measure(args) -> int:
+    import cv2
+
+    from drawing_drake.csv_table import format_table
+    from drawing_drake.files import atomic_write_bytes, atomic_write_text
+    from drawing_drake.measurement.raster import error_metric
+    from drawing_drake.measurement.widths import measure_widths
+    from drawing_drake.runlog import WIDTH_COLUMNS, read_camera_yaml
+    from drawing_drake.stroke import read_reference
+
+    image = _read_image(args.image)
+    H = read_camera_yaml(args.camera)
+    reference = read_reference(args.reference)
+    widths, edges = measure_widths(
+        image, H, reference, method=args.method, source=str(args.image)
+    )
+    table = {"t": reference.t, "x": reference.x, "y": reference.y}
+    table["width"] = widths
+    atomic_write_text(args.out, format_table(table, WIDTH_COLUMNS))
+    if args.overlay:
+        overlay = _overlay(image, H, reference, edges)
+        ok, png = cv2.imencode(".png", overlay[:, :, ::-1])
+        atomic_write_bytes(args.overlay, png.tobytes())
+    metric = error_metric(widths, reference.width)
+    print(
+        f"measured {metric['samples_measured']} of {len(reference)} samples "
+        f"({args.method}): V {metric['V_m'] * 1e3:.3f} mm, mean absolute "
+        f"error {metric['mae_m'] * 1e3:.4f} mm\nwrote {args.out}"
+        + (f" and {args.overlay}" if args.overlay else "")
+    )
+    return 0
+
+
+def _overlay(image, H, reference, edges) -> np.ndarray:
+    """The photo with the reference (blue) and measured edges (red)."""
+    import cv2
+
+    H_inv = np.linalg.inv(H)
+
+    def pixels(points):
+        p = H_inv @ np.vstack([points.T, np.ones(len(points))])
+        return (p[:2] / p[2]).T
+
+    overlay = image.copy()
+    path = pixels(reference.positions()).round().astype(np.int32)
+    cv2.polylines(overlay, [path.reshape(-1, 1, 2)], False, (40, 80, 255), 1)
+    for side in (0, 1):
+        points = edges[:, side]
+        points = points[np.all(np.isfinite(points), axis=1)]
+        for u, v in pixels(points).round().astype(int):
+            cv2.circle(overlay, (int(u), int(v)), 1, (255, 40, 40), -1)
+    return overlay
+
+
+def _run_camera(args) -> int:
+    import cv2
+
+    from drawing_drake.files import atomic_write_bytes
+    from drawing_drake.measurement.markers import (
+        MarkerLayout,
+        detect_homography,
+        homography_from_points,
+        marker_sheet,
+    )
+    from drawing_drake.runlog import write_camera_yaml
+
+    layout = MarkerLayout()
+    if args.camera_command == "markers":
+        if not (50 <= args.dpi <= 2400):
+            raise InputError(f"--dpi {args.dpi!r}: must be in [50, 2400].")
+        sheet = marker_sheet(layout, args.dpi)
+        ok, png = cv2.imencode(".png", sheet)
+        atomic_write_bytes(args.out, png.tobytes())
+        print(
+            f"wrote {args.out}: {layout.sheet[0] * 1e3:.0f} x "
+            f"{layout.sheet[1] * 1e3:.0f} mm at {args.dpi:g} dpi; print at "
+            "100 % scale, markers 0-3 at the corners"
+        )
+        return 0
+    image = _read_image(args.image)
+    if args.corners is not None:
+        w, h = layout.sheet
+        paper = [(0, 0), (w, 0), (w, h), (0, h)]
+        H = homography_from_points(np.reshape(args.corners, (4, 2)), paper)
+    else:
+        H = detect_homography(image, layout)
+    write_camera_yaml(args.out, H)
+    print(f"wrote {args.out}")
+    return 0
+
+
 def _run_simulate(args) -> int:
     from drawing_drake.experiments.station_run import run_on_station
     from drawing_drake.measurement.raster import error_metric
@@ -490,6 +644,10 @@ def main(argv=None) -> int:
             return _run_simulate(args)
         if args.command == "plan":
             return _run_plan(args)
+        if args.command == "measure":
+            return _run_measure(args)
+        if args.command == "camera":
+            return _run_camera(args)
         return _run_demo(args)
     except InputError as error:
         print(f"drawing-drake: error: {error}", file=sys.stderr)

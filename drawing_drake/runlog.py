@@ -242,6 +242,22 @@ def _read_csv(path: Path, columns, *, uniform=False, nan_columns=()) -> dict:
     return table
 
 
+def write_camera_yaml(path, H) -> Path:
+    """Write DESIGN.md's ``camera.yaml`` atomically."""
+    _check_homography(H, str(path))
+    return atomic_write_text(
+        path, yaml_dump({"H_paper_from_image": np.asarray(H).tolist()})
+    )
+
+
+def read_camera_yaml(path) -> np.ndarray:
+    """Read and validate a ``camera.yaml``; raises RunLogError."""
+    path = Path(path)
+    if not path.is_file():
+        raise RunLogError(f"{path}: no such file.")
+    return _read_homography(path)
+
+
 def _read_homography(path: Path) -> np.ndarray:
     try:
         data = yaml_load(filename=str(path))

@@ -1,0 +1,281 @@
+"""Stroke widths along the reference, measured in a photograph.
+
+Two methods, both per reference sample, across the path (perpendicular to
+its tangent), mapped through the camera's homography:
+
+- ``subpixel`` (default): the grey-level profile along the normal, sampled
+  in the paper frame every quarter pixel; the paper's grey is read from the
+  profile's outer ends and the ink's from its darkest part; each edge is
+  where the profile crosses halfway between them, linearly interpolated.
+  Local levels make it robust to uneven light.
+- ``contour``: the paper's pipeline: grey, an Otsu threshold, the stroke's
+  contour (the largest), and the extent of the filled contour along the
+  normal.
+
+Samples where no stroke is found, or whose normal leaves the image, are
+NaN, and a warning says how many.
+"""
+
+import logging
+import math
+
+import cv2
+import numpy as np
+
+from drawing_drake.errors import InputError
+from drawing_drake.stroke import ReferenceStroke
+
+METHODS = ("subpixel", "contour")
+_log = logging.getLogger(__name__)
+
+
+def _grey(image: np.ndarray, source: str) -> np.ndarray:
+    if not isinstance(image, np.ndarray) or image.size == 0:
+        raise InputError(f"{source}: the image is empty.")
+    if image.ndim == 3 and image.shape[2] in (3, 4):
+        return cv2.cvtColor(image[:, :, :3], cv2.COLOR_RGB2GRAY).astype(
+            np.float32
+        )
+    if image.ndim == 2:
+        return image.astype(np.float32)
+    raise InputError(
+        f"{source}: an image of shape {image.shape} is neither grey nor RGB(A)."
+    )
+
+
+def check_homography(H, source: str = "camera") -> np.ndarray:
+    """H_paper_from_image as a finite, non-singular 3x3 array."""
+    H = np.asarray(H, dtype=float)
+    if H.shape != (3, 3) or not np.all(np.isfinite(H)):
+        raise InputError(
+            f"{source}: H_paper_from_image has shape {H.shape}; it must be a "
+            "finite 3x3 matrix."
+        )
+    if abs(np.linalg.det(H)) < 1e-300 or np.linalg.cond(H) > 1e15:
+        raise InputError(f"{source}: H_paper_from_image is singular.")
+    return H
+
+
+def _pixels(H_image_from_paper, x, y):
+    w = (
+        H_image_from_paper[2, 0] * x
+        + H_image_from_paper[2, 1] * y
+        + H_image_from_paper[2, 2]
+    )
+    u = (
+        H_image_from_paper[0, 0] * x
+        + H_image_from_paper[0, 1] * y
+        + H_image_from_paper[0, 2]
+    ) / w
+    v = (
+        H_image_from_paper[1, 0] * x
+        + H_image_from_paper[1, 1] * y
+        + H_image_from_paper[1, 2]
+    ) / w
+    return u, v
+
+
+def pixel_size(H_paper_from_image, u: float, v: float) -> float:
+    """Paper length (m) of one pixel near (u, v): the mean of both axes."""
+    H = H_paper_from_image
+    p = H @ np.array([[u, u + 1, u], [v, v, v + 1], [1, 1, 1]], dtype=float)
+    p = p[:2] / p[2]
+    return 0.5 * (
+        np.linalg.norm(p[:, 1] - p[:, 0]) + np.linalg.norm(p[:, 2] - p[:, 0])
+    )
+
+
+def measure_widths(
+    image: np.ndarray,
+    H_paper_from_image,
+    reference: ReferenceStroke,
+    *,
+    method: str = "subpixel",
+    max_width: float | None = None,
+    source: str = "image",
+):
+    """Widths (m) at each reference sample, NaN where not found.
+
+    Args:
+      image: the photograph (grey or RGB uint8).
+      H_paper_from_image: the camera calibration.
+      reference: the reference stroke in P.
+      method: "subpixel" or "contour".
+      max_width: the widest stroke to expect (m); default twice the widest
+        reference width.
+      source: how to name the image in errors.
+
+    Returns:
+      (widths, edges): widths (N,), and (N, 2, 2) edge points in P (m),
+      NaN where not found, for overlays.
+    """
+    if method not in METHODS:
+        raise InputError(
+            f"method = {method!r}: valid methods are {list(METHODS)}."
+        )
+    grey = _grey(image, source)
+    H = check_homography(H_paper_from_image)
+    H_inv = np.linalg.inv(H)
+    rows, cols = grey.shape
+    if max_width is None:
+        max_width = 2.0 * float(np.max(reference.width))
+    centre = np.array([(cols - 1) / 2, (rows - 1) / 2])
+    px = pixel_size(H, *centre)
+    step = 0.25 * px
+    half = 1.5 * max_width + 4 * px
+    offsets = np.arange(-half, half + 0.5 * step, step)
+    headings = reference.tangent_headings()
+    normals = np.column_stack([-np.sin(headings), np.cos(headings)])
+    xs = reference.x[:, None] + offsets[None, :] * normals[:, :1]
+    ys = reference.y[:, None] + offsets[None, :] * normals[:, 1:]
+    u, v = _pixels(H_inv, xs, ys)
+    inside = (u >= 0) & (u <= cols - 1) & (v >= 0) & (v <= rows - 1)
+    in_view = inside.all(axis=1)
+    if method == "subpixel":
+        profiles = cv2.remap(
+            grey, u.astype(np.float32), v.astype(np.float32), cv2.INTER_LINEAR
+        )
+        widths, left, right = _profile_widths(profiles, offsets)
+    else:
+        middle = u.shape[1] // 2
+        mask = _stroke_mask(grey, u[:, middle], v[:, middle])
+        samples = cv2.remap(
+            mask, u.astype(np.float32), v.astype(np.float32), cv2.INTER_NEAREST
+        )
+        widths, left, right = _mask_widths(samples > 0, offsets)
+    widths[~in_view] = np.nan
+    left[~in_view] = np.nan
+    right[~in_view] = np.nan
+    lost = int(np.sum(~np.isfinite(widths)))
+    if lost == len(widths):
+        raise InputError(
+            f"{source}: no stroke found at any of the {len(widths)} reference "
+            "samples (is the reference inside the image and the camera "
+            "calibration right?)."
+        )
+    if lost:
+        _log.warning(
+            "%s: %d of %d reference samples not measured (no stroke found, "
+            "or outside the image); their widths are NaN.",
+            source,
+            lost,
+            len(widths),
+        )
+    edges = np.stack(
+        [
+            np.column_stack(
+                [
+                    reference.x + left * normals[:, 0],
+                    reference.y + left * normals[:, 1],
+                ]
+            ),
+            np.column_stack(
+                [
+                    reference.x + right * normals[:, 0],
+                    reference.y + right * normals[:, 1],
+                ]
+            ),
+        ],
+        axis=1,
+    )
+    return widths, edges
+
+
+def _profile_widths(profiles: np.ndarray, offsets: np.ndarray):
+    count, length = profiles.shape
+    ends = max(4, length // 10)
+    paper = np.median(
+        np.concatenate([profiles[:, :ends], profiles[:, -ends:]], axis=1),
+        axis=1,
+    )
+    smooth = cv2.blur(profiles, (5, 1))
+    darkest = np.argmin(smooth, axis=1)
+    ink = smooth[np.arange(count), darkest]
+    contrast = paper - ink
+    noise = np.std(profiles[:, :ends], axis=1) + 1.0
+    found = contrast > 6.0 * noise
+    level = paper - 0.5 * contrast
+    widths = np.full(count, np.nan)
+    left = np.full(count, np.nan)
+    right = np.full(count, np.nan)
+    for k in np.flatnonzero(found):
+        p, centre, threshold = profiles[k], darkest[k], level[k]
+        above = np.flatnonzero(p[:centre] > threshold)
+        below = np.flatnonzero(p[centre:] > threshold)
+        if above.size == 0 or below.size == 0:
+            continue
+        i = above[-1]  # p[i] > threshold >= p[i + 1]
+        j = centre + below[0]  # p[j - 1] <= threshold < p[j]
+        a = offsets[i] + (p[i] - threshold) / (p[i] - p[i + 1]) * (
+            offsets[i + 1] - offsets[i]
+        )
+        b = offsets[j - 1] + (threshold - p[j - 1]) / (p[j] - p[j - 1]) * (
+            offsets[j] - offsets[j - 1]
+        )
+        left[k], right[k], widths[k] = a, b, b - a
+    return widths, left, right
+
+
+def _stroke_mask(grey: np.ndarray, u, v) -> np.ndarray:
+    """The paper's contour method: Otsu threshold, the stroke's contour.
+
+    The stroke is the dark connected region most of the reference samples
+    (pixels ``u``, ``v``) fall in, so the table around the sheet and the
+    markers are not taken for it.
+    """
+    image = np.clip(grey, 0, 255).astype(np.uint8)
+    _, binary = cv2.threshold(
+        image, 0, 255, cv2.THRESH_BINARY_INV + cv2.THRESH_OTSU
+    )
+    _, labels = cv2.connectedComponents(binary)
+    rows, cols = labels.shape
+    iu = np.clip(np.round(u).astype(int), 0, cols - 1)
+    iv = np.clip(np.round(v).astype(int), 0, rows - 1)
+    hits = labels[iv, iu]
+    hits = hits[hits > 0]
+    mask = np.zeros_like(binary)
+    if hits.size:
+        stroke = np.bincount(hits).argmax()
+        region = (labels == stroke).astype(np.uint8) * 255
+        contours, _ = cv2.findContours(
+            region, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE
+        )
+        cv2.drawContours(mask, contours, -1, 255, thickness=cv2.FILLED)
+    return mask
+
+
+def _mask_widths(samples: np.ndarray, offsets: np.ndarray):
+    count = samples.shape[0]
+    middle = samples.shape[1] // 2
+    step = offsets[1] - offsets[0]
+    widths = np.full(count, np.nan)
+    left = np.full(count, np.nan)
+    right = np.full(count, np.nan)
+    for k in range(count):
+        row = samples[k]
+        if not row[middle]:
+            continue
+        gaps_left = np.flatnonzero(~row[:middle])
+        gaps_right = np.flatnonzero(~row[middle:])
+        i = gaps_left[-1] + 1 if gaps_left.size else 0
+        j = middle + gaps_right[0] if gaps_right.size else len(row)
+        left[k], right[k] = offsets[i] - 0.5 * step, offsets[j - 1] + 0.5 * step
+        widths[k] = right[k] - left[k]
+    return widths, left, right
+
+
+def reference_pixel_size(H_paper_from_image, shape) -> float:
+    """Paper length (m) of a pixel at the image centre."""
+    rows, cols = shape[:2]
+    return pixel_size(
+        check_homography(H_paper_from_image), (cols - 1) / 2, (rows - 1) / 2
+    )
+
+
+__all__ = [
+    "METHODS",
+    "measure_widths",
+    "check_homography",
+    "pixel_size",
+    "math",
+]

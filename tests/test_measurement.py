@@ -1,0 +1,215 @@
+"""Camera measurement: calibration, widths, the metric, and bad input."""
+
+import logging
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from drawing_drake.canvas import CoverageCanvas
+from drawing_drake.cli import main
+from drawing_drake.errors import InputError
+from drawing_drake.measurement.markers import (
+    MarkerLayout,
+    detect_homography,
+    homography_from_points,
+    marker_sheet,
+)
+from drawing_drake.measurement.photograph import (
+    CameraConfig,
+    H_paper_from_image,
+    photograph,
+)
+from drawing_drake.measurement.raster import error_metric, raster_widths
+from drawing_drake.measurement.widths import measure_widths
+from drawing_drake.runlog import write_camera_yaml
+from drawing_drake.stroke import line_stroke, paper_stroke, write_reference
+
+SHEET = [0.0, 0.0, 0.20, 0.15]
+PIXEL = 0.22 / 2800  # Paper per pixel at the default camera (m).
+
+
+def draw(reference, widths=None):
+    """A canvas with ``reference`` drawn as a round-ended band (psi = 0)."""
+    canvas = CoverageCanvas(SHEET, 2e-5)
+    widths = reference.width if widths is None else widths
+    headings = reference.tangent_headings()
+    for k in range(len(reference) - 1):
+        w = widths[k]
+        canvas.deposit_capsule(
+            (reference.x[k], reference.y[k]),
+            (reference.x[k + 1], reference.y[k + 1]),
+            w,
+            w,
+            headings[k] + math.pi / 2,
+        )
+    return canvas
+
+
+@pytest.fixture(scope="module")
+def paper_photo():
+    reference = paper_stroke()
+    canvas = draw(reference)
+    image = photograph(canvas, CameraConfig())
+    return reference, canvas, image
+
+
+def test_markers_give_the_true_homography(paper_photo):
+    _, _, image = paper_photo
+    H = detect_homography(image, MarkerLayout())
+    truth = H_paper_from_image(CameraConfig())
+    # Over the sheet, where strokes are drawn: within 0.2 pixel (corners are
+    # found to about 0.09 px each; 16 of them fix the homography). Such an
+    # error moves a stroke, and scales its width by only about 1e-4.
+    u, v = np.meshgrid(np.linspace(700, 3100, 9), np.linspace(150, 2000, 7))
+    points = np.vstack([u.ravel(), v.ravel(), np.ones(u.size)])
+    a, b = H @ points, truth @ points
+    error = np.hypot(*(a[:2] / a[2] - b[:2] / b[2]))
+    assert error.max() < 0.2 * PIXEL
+
+
+def test_subpixel_widths_match_the_rendered_ones(paper_photo):
+    reference, canvas, image = paper_photo
+    truth = raster_widths(canvas, reference, 1.2e-3)
+    H = H_paper_from_image(CameraConfig())
+    widths, _ = measure_widths(image, H, reference)
+    valid = np.isfinite(truth) & np.isfinite(widths)
+    assert valid.sum() > 450
+    error = np.abs(widths[valid] - truth[valid]) / PIXEL
+    assert error.mean() < 0.15  # Pixels.
+    contour, _ = measure_widths(image, H, reference, method="contour")
+    both = valid & np.isfinite(contour)
+    assert np.mean(np.abs(contour[both] - truth[both])) / PIXEL < 0.6
+
+
+def test_a_width_ramp_under_uneven_light_and_perspective():
+    reference = line_stroke(
+        length=0.08, start=(0.06, 0.06), width=0.4e-3, width_end=1.2e-3
+    )
+    canvas = draw(reference)
+    config = CameraConfig(
+        position=[0.12, 0.03, 0.21],
+        light_slope=[2.0, -1.0],
+        vignetting=0.3,
+        blur=1.2,
+        noise=3.0,
+    )
+    image = photograph(canvas, config)
+    widths, _ = measure_widths(image, H_paper_from_image(config), reference)
+    # Away from the ends (round caps), the rendered band's width is the
+    # reference's own.
+    inner = slice(20, -20)
+    error = np.abs(widths[inner] - reference.width[inner])
+    assert np.nanmean(error) / PIXEL < 0.3
+    assert np.isfinite(widths[inner]).all()
+
+
+def test_error_metric_by_hand():
+    metric = error_metric([1.1e-3, np.nan, 0.6e-3], [1.0e-3, 1.0e-3, 0.7e-3])
+    # |0.1| + |-0.1| mm over the two measured samples.
+    assert metric["V_m"] == pytest.approx(0.2e-3)
+    assert metric["mae_m"] == pytest.approx(0.1e-3)
+    assert (metric["samples_measured"], metric["samples_lost"]) == (2, 1)
+
+
+def test_four_corner_fallback_and_the_printed_sheet():
+    layout = MarkerLayout()
+    sheet = marker_sheet(layout, dpi=300)
+    # The printed sheet is its own photograph at 300 dpi: pixel (u, v) is at
+    # x = (u + 0.5) / dpi, y = height - (v + 0.5) / dpi.
+    H = detect_homography(np.repeat(sheet[:, :, None], 3, axis=2), layout)
+    per = 0.0254 / 300
+    p = H @ np.array([1000.0, 500.0, 1.0])
+    assert p[:2] / p[2] == pytest.approx(
+        [1000.5 * per, 0.15 - 500.5 * per], abs=0.5 * per
+    )
+    rows, cols = sheet.shape
+    corners = [
+        (-0.5, rows - 0.5),
+        (cols - 0.5, rows - 0.5),
+        (cols - 0.5, -0.5),
+        (-0.5, -0.5),
+    ]
+    manual = homography_from_points(
+        corners, [(0, 0), (0.2, 0), (0.2, 0.15), (0, 0.15)]
+    )
+    q = manual @ np.array([1000.0, 500.0, 1.0])
+    assert q[:2] / q[2] == pytest.approx(p[:2] / p[2], abs=1e-4)
+
+
+def test_bad_input_is_named(paper_photo, caplog):
+    reference, _, image = paper_photo
+    H = H_paper_from_image(CameraConfig())
+    with pytest.raises(InputError, match="empty"):
+        measure_widths(np.zeros((0, 0), np.uint8), H, reference)
+    with pytest.raises(InputError, match="3x3"):
+        measure_widths(image, np.eye(2), reference)
+    with pytest.raises(InputError, match="singular"):
+        measure_widths(image, np.zeros((3, 3)), reference)
+    blank = np.full_like(image, 230)
+    with pytest.raises(InputError, match="no stroke found"):
+        measure_widths(blank, H, reference)
+    # Half the reference moved off the image: NaN rows and a warning.
+    far = line_stroke(length=0.4, start=(0.05, 0.1), width=1e-3)
+    with caplog.at_level(logging.WARNING):
+        widths, _ = measure_widths(image, H, far)
+    assert np.isnan(widths).sum() > len(far) // 2
+    assert "not measured" in caplog.text
+
+
+def test_measure_and_calibrate_commands(paper_photo, tmp_path, capsys):
+    reference, _, image = paper_photo
+    photo = tmp_path / "photo.png"
+    cv2.imwrite(str(photo), image[:, :, ::-1])
+    camera = tmp_path / "camera.yaml"
+    assert (
+        main(
+            ["camera", "calibrate", "--image", str(photo), "--out", str(camera)]
+        )
+        == 0
+    )
+    ref = write_reference(reference, tmp_path / "reference.csv")
+    out, overlay = tmp_path / "widths.csv", tmp_path / "overlay.png"
+    code = main(
+        [
+            "measure",
+            "--image",
+            str(photo),
+            "--camera",
+            str(camera),
+            "--reference",
+            str(ref),
+            "--out",
+            str(out),
+            "--overlay",
+            str(overlay),
+        ]
+    )
+    assert code == 0
+    assert out.read_text().splitlines()[0] == "t,x,y,width"
+    assert cv2.imread(str(overlay)).shape == image.shape
+    assert (
+        main(["camera", "markers", "--out", str(tmp_path / "sheet.png")]) == 0
+    )
+    # Bad input: an unreadable image, a malformed camera.yaml.
+    junk = tmp_path / "junk.png"
+    junk.write_text("not an image")
+    args = [
+        "measure",
+        "--camera",
+        str(camera),
+        "--reference",
+        str(ref),
+        "--out",
+        str(tmp_path / "w.csv"),
+    ]
+    assert main([*args, "--image", str(junk)]) == 2
+    assert "not an image OpenCV can read" in capsys.readouterr().err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("H_paper_from_image: [[1, 2], [3, 4]]\n")
+    args[2] = str(bad)
+    assert main([*args, "--image", str(photo)]) == 2
+    assert "3x3" in capsys.readouterr().err
+    assert not (tmp_path / "w.csv").exists()
+    write_camera_yaml(tmp_path / "ok.yaml", np.eye(3))
