@@ -57,6 +57,9 @@ class CameraConfig:
     grain: float = 1.5
     # Texture pixel as a multiple of the raster's pixel.
     texture_factor: int = 2
+    # Render at this many sub-pixels per pixel edge, then average: a sensor
+    # integrates light over each pixel, it does not point-sample.
+    supersample: int = 2
 
 
 def R_CP(config: CameraConfig) -> np.ndarray:
@@ -171,14 +174,22 @@ def photograph(
     )
     H = H_image_from_paper(config) @ T_paper_from_texture
     width_px, height_px = config.resolution
+    k = max(1, int(config.supersample))
+    # Sub-pixel (i, j) of pixel (u, v) has its centre at u - 1/2 + (j + 1/2)
+    # / k: map the fine grid onto the image's pixel convention.
+    fine = np.array(
+        [[k, 0.0, 0.5 * (k - 1)], [0.0, k, 0.5 * (k - 1)], [0, 0, 1]]
+    )
     image = cv2.warpPerspective(
         texture,
-        H,
-        (width_px, height_px),
+        fine @ H,
+        (width_px * k, height_px * k),
         flags=cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_CONSTANT,
         borderValue=float(config.table_level),
     )
+    if k > 1:
+        image = image.reshape(height_px, k, width_px, k).mean(axis=(1, 3))
     # Light: vignetting over the frame, a slope across the sheet.
     u = np.linspace(-1.0, 1.0, width_px, dtype=np.float32)[None, :]
     v = np.linspace(-1.0, 1.0, height_px, dtype=np.float32)[:, None]
