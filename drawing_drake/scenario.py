@@ -24,6 +24,7 @@ from drawing_drake.config import (
     validate_wear_law,
 )
 from drawing_drake.errors import InputError
+from drawing_drake.measurement.photograph import CameraConfig
 from drawing_drake.planning.ocp_problem import PlannerConfig, validate_planner
 from drawing_drake.planning.surface_map import SurfaceMap, validate_surface_map
 from drawing_drake.world import WorldConfig, validate_world
@@ -162,6 +163,8 @@ class Scenario:
         default_factory=Ur5eSimDriver
     )
     deposition: DepositionConfig = dc.field(default_factory=DepositionConfig)
+    # The camera over the paper (the world's camera_bias effect adds to it).
+    camera: CameraConfig = dc.field(default_factory=CameraConfig)
     motion: MotionConfig = dc.field(default_factory=MotionConfig)
     simulation: SimulationConfig = dc.field(default_factory=SimulationConfig)
     visualization: VisualizationConfig = dc.field(

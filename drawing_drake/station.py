@@ -12,6 +12,7 @@ DESIGN.md lays out; the ``world.*`` ports are the simulated truth and exist
 only here.
 """
 
+import copy
 import math
 from pathlib import Path
 
@@ -46,8 +47,10 @@ from pydrake.systems.primitives import (
 
 from drawing_drake import frames
 from drawing_drake.errors import InputError
+from drawing_drake.measurement.photograph import CameraConfig
 from drawing_drake.scenario import Scenario, Ur5eRtdeDriver, validate_scenario
 from drawing_drake.systems import Deposition, ToolWear
+from drawing_drake.systems.camera import CanvasCamera
 from drawing_drake.systems.paper_contact import PaperContact
 from drawing_drake.systems.sensors import (
     MeasuredTip,
@@ -65,6 +68,7 @@ VELOCITY_ESTIMATED = "ur5e.velocity_estimated"
 TCP_POSE_MEASURED = "ur5e.tcp_pose_measured"
 TCP_FORCE_MEASURED = "ur5e.tcp_force_measured"
 TIP_STATE_ESTIMATED = "tool.tip_state_estimated"
+CAMERA_RGB_IMAGE = "camera.rgb_image"
 STATION_PORTS = (
     POSITION_COMMANDED,
     POSITION_MEASURED,
@@ -72,6 +76,7 @@ STATION_PORTS = (
     TCP_POSE_MEASURED,
     TCP_FORCE_MEASURED,
     TIP_STATE_ESTIMATED,
+    CAMERA_RGB_IMAGE,
 )
 # The simulated world's truth; the simulated station only.
 WORLD_CONTACT_FORCE = "world.contact_force"
@@ -357,6 +362,13 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
     )
     builder.ExportOutput(world_tip.get_output_port(), WORLD_TIP_STATE)
     builder.ExportOutput(paper.GetOutputPort("coverage"), WORLD_COVERAGE)
+    camera = builder.AddNamedSystem(
+        "camera", CanvasCamera(world_camera(scenario), seed=scenario.seed)
+    )
+    builder.Connect(
+        paper.GetOutputPort("coverage"), camera.GetInputPort("coverage")
+    )
+    builder.ExportOutput(camera.GetOutputPort("rgb_image"), CAMERA_RGB_IMAGE)
 
     # What the robot reports.
     X_WB = scenario.robot.X_WB.GetDeterministicValue()
@@ -406,6 +418,16 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
     diagram = builder.Build()
     diagram.set_name("drawing_station")
     return diagram
+
+
+def world_camera(scenario: Scenario) -> CameraConfig:
+    """The scenario's camera with the world's ``camera_bias`` applied."""
+    config = copy.deepcopy(scenario.camera)
+    bias = scenario.world.effects.camera_bias
+    if bias is not None:
+        config.blur = math.hypot(config.blur, bias.extra_blur)
+        config.response_gamma = config.response_gamma * bias.response_gamma
+    return config
 
 
 def _look_at_paper(meshcat, X_WP, size) -> None:

@@ -86,6 +86,22 @@ class TipOffset:
 
 
 @dc.dataclass(kw_only=True)
+class CameraBias:
+    """``camera_bias``: the photograph reads widths wrong.
+
+    Extra lens blur alone moves no half-way edge; with a nonlinear sensor
+    response it does, by an amount that grows with the blur: together they
+    bias every width the same way, wherever the stroke is.
+    """
+
+    # Extra Gaussian blur (pixels), >= 0.
+    extra_blur: float = 1.5
+    # The sensor's response exponent; 1 is linear, < 1 brightens the
+    # darks (and narrows strokes), > 1 darkens them (and widens strokes).
+    response_gamma: float = 0.6
+
+
+@dc.dataclass(kw_only=True)
 class WorldEffects:
     """The effects of DESIGN.md's table that live in the station.
 
@@ -98,6 +114,7 @@ class WorldEffects:
     wear_law: WearLawConfig | None = None
     tracking_lag: TrackingLag | None = None
     tip_offset: TipOffset | None = None
+    camera_bias: CameraBias | None = None
 
 
 @dc.dataclass(kw_only=True)
@@ -290,6 +307,20 @@ def validate_world(world: WorldConfig) -> None:
             "effects.tracking_lag.latency",
             lag.latency,
             "must be in [0, 0.5] s",
+        )
+    bias = effects.camera_bias
+    if bias is not None:
+        need(
+            0 <= bias.extra_blur <= 10,
+            "effects.camera_bias.extra_blur",
+            bias.extra_blur,
+            "must be in [0, 10] pixels",
+        )
+        need(
+            0.2 <= bias.response_gamma <= 5,
+            "effects.camera_bias.response_gamma",
+            bias.response_gamma,
+            "must be in [0.2, 5]",
         )
     offset = effects.tip_offset
     if offset is not None:

@@ -28,7 +28,10 @@ def test_ports_are_named_and_sized(fast_scenario):
     assert inputs == {station.POSITION_COMMANDED: 6}
     for name in station.STATION_PORTS[1:]:
         assert name in outputs
-    sizes = {name: outputs[name].size() for name in station.STATION_PORTS[1:]}
+    vectors = [
+        n for n in station.STATION_PORTS[1:] if n != station.CAMERA_RGB_IMAGE
+    ]
+    sizes = {name: outputs[name].size() for name in vectors}
     assert sizes == {
         station.POSITION_MEASURED: 6,
         station.VELOCITY_ESTIMATED: 6,
@@ -36,6 +39,9 @@ def test_ports_are_named_and_sized(fast_scenario):
         station.TCP_FORCE_MEASURED: 6,
         station.TIP_STATE_ESTIMATED: 3,
     }
+    # The camera's image is abstract: rows x cols x 3 uint8.
+    image = outputs[station.CAMERA_RGB_IMAGE].Allocate().get_value()
+    assert image.shape == (2160, 3840, 3) and image.dtype == np.uint8
     world = {n for n in outputs if n.startswith("world.")}
     assert world == {
         station.WORLD_CONTACT_FORCE,
@@ -191,6 +197,21 @@ def test_tip_offset_changes_width_from_the_first_sample(baseline):
     valid = np.isfinite(widths) & np.isfinite(base)
     assert np.all(widths[valid] > base[valid] + 0.05e-3)
     assert force < 1e-6 and pose < 1e-9
+
+
+def test_camera_bias_changes_measured_width_only(baseline):
+    run = _effect_run(
+        "world: {effects: {camera_bias: {extra_blur: 1.5, "
+        "response_gamma: 0.6}}}"
+    )
+    pose, force, depth = _differences(run, baseline)
+    assert pose < 1e-9 and force < 1e-9 and depth < 1e-12
+    widths, base = run.log.widths["width"], baseline.log.widths["width"]
+    inner = slice(30, -30)
+    bias = widths[inner] - base[inner]
+    # A brightening response on a blurred edge narrows every width alike.
+    assert np.nanmedian(bias) < -5e-6
+    assert np.nanstd(bias) < 0.3 * abs(np.nanmedian(bias))
 
 
 def test_tracking_lag_changes_pose_not_wear(baseline):

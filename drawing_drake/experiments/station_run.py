@@ -3,25 +3,27 @@
 ``run_on_station`` turns a plan into joint commands, drives the station with
 them through approach, touch-down, drawing and lift-off, samples the
 measured ports at every plan sample (``measured.csv``), and measures the
-deposited widths (from the coverage raster until the camera lands).
+deposited widths in the camera's photograph.
 """
 
 import dataclasses as dc
+import functools
 import math
 import time
 
 import numpy as np
 from pydrake.common import RandomGenerator
-from pydrake.common.yaml import yaml_dump_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drawing_drake import frames, station
-from drawing_drake.canvas import canvas_image
+from drawing_drake.canvas import CoverageCanvas
 from drawing_drake.errors import InputError
-from drawing_drake.measurement.raster import raster_widths
+from drawing_drake.measurement.markers import MarkerLayout, detect_homography
+from drawing_drake.measurement.photograph import CameraConfig, photograph
 from drawing_drake.planning.motion import (
     plan_headings,
     plan_to_joint_trajectory,
@@ -30,6 +32,7 @@ from drawing_drake.planning.plan import Plan
 from drawing_drake.runlog import RunInfo, RunLog
 from drawing_drake.scenario import Scenario
 from drawing_drake.stroke import ReferenceStroke
+from drawing_drake.systems.camera import WidthMeasurement
 
 
 @dc.dataclass
@@ -58,6 +61,23 @@ class StationRun:
     draw_wall_time: float
 
 
+@functools.lru_cache(maxsize=4)
+def _calibration(camera_yaml: str, seed: int) -> np.ndarray:
+    config = yaml_load_typed(schema=CameraConfig, data=camera_yaml)
+    blank = CoverageCanvas([0.0, 0.0, 0.20, 0.15], 2e-5)
+    return detect_homography(
+        photograph(blank, config, seed=seed), MarkerLayout()
+    )
+
+
+def calibrate_camera(scenario: Scenario) -> np.ndarray:
+    """H_paper_from_image from the markers on a photograph of the blank
+    sheet, as a lab calibrates its camera before drawing."""
+    config = station.world_camera(scenario)
+    H = _calibration(yaml_dump_typed(config), scenario.seed)
+    return H.copy()
+
+
 def check_plan_meets_paper(plan: Plan) -> None:
     """Refuse a plan whose tip never goes below the paper (z = 0 in P)."""
     lowest = float(np.min(plan.z))
@@ -81,9 +101,17 @@ def run_on_station(
     """Draw ``plan`` on the simulated station and return its run."""
     check_plan_meets_paper(plan)
     trajectory = plan_to_joint_trajectory(plan, scenario)
+    H = calibrate_camera(scenario)
     builder = DiagramBuilder()
     drawing_station = builder.AddNamedSystem(
         "station", station.MakeDrawingStation(scenario, meshcat)
+    )
+    measurement = builder.AddNamedSystem(
+        "width_measurement", WidthMeasurement(reference, H)
+    )
+    builder.Connect(
+        drawing_station.GetOutputPort(station.CAMERA_RGB_IMAGE),
+        measurement.GetInputPort("rgb_image"),
     )
     source = builder.AddNamedSystem(
         "commands",
@@ -142,14 +170,13 @@ def run_on_station(
     end_time = float(trajectory.t[-1]) + scenario.simulation.deposition_period
     simulator.AdvanceTo(end_time)
     wall_time = time.perf_counter() - start
-    canvas = drawing_station.GetOutputPort(station.WORLD_COVERAGE).Eval(
+    measured = measured_rows(scenario, plan, pose, wrench)
+    image = drawing_station.GetOutputPort(station.CAMERA_RGB_IMAGE).Eval(
         station_context
     )
-
-    measured = measured_rows(scenario, plan, pose, wrench)
-    image, H = canvas_image(canvas)
-    span = float(max(np.max(reference.width), np.max(plan.width)))
-    widths = raster_widths(canvas, reference, span)
+    widths = measurement.GetOutputPort("widths").Eval(
+        measurement.GetMyContextFromRoot(context)
+    )
     info = RunInfo(
         source="sim",
         tool=scenario.tool,

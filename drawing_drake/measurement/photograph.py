@@ -60,6 +60,8 @@ class CameraConfig:
     # Render at this many sub-pixels per pixel edge, then average: a sensor
     # integrates light over each pixel, it does not point-sample.
     supersample: int = 2
+    # Sensor response: grey' = 255 (grey / 255)^response_gamma; 1 is linear.
+    response_gamma: float = 1.0
 
 
 def R_CP(config: CameraConfig) -> np.ndarray:
@@ -208,6 +210,10 @@ def photograph(
     image *= light * config.exposure
     if config.blur > 0:
         image = cv2.GaussianBlur(image, (0, 0), config.blur)
+    if config.response_gamma != 1.0:
+        image = 255.0 * (np.clip(image, 0.0, 255.0) / 255.0) ** float(
+            config.response_gamma
+        )
     if config.noise > 0:
         noise = np.empty(image.shape, np.float32)
         cv2.setRNGSeed(seed + 1)

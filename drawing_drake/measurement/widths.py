@@ -93,6 +93,7 @@ def measure_widths(
     method: str = "subpixel",
     max_width: float | None = None,
     source: str = "image",
+    require_stroke: bool = True,
 ):
     """Widths (m) at each reference sample, NaN where not found.
 
@@ -104,6 +105,8 @@ def measure_widths(
       max_width: the widest stroke to expect (m); default twice the widest
         reference width.
       source: how to name the image in errors.
+      require_stroke: raise when no sample finds a stroke (else all NaN,
+        with the warning).
 
     Returns:
       (widths, edges): widths (N,), and (N, 2, 2) edge points in P (m),
@@ -147,7 +150,7 @@ def measure_widths(
     left[~in_view] = np.nan
     right[~in_view] = np.nan
     lost = int(np.sum(~np.isfinite(widths)))
-    if lost == len(widths):
+    if lost == len(widths) and require_stroke:
         raise InputError(
             f"{source}: no stroke found at any of the {len(widths)} reference "
             "samples (is the reference inside the image and the camera "

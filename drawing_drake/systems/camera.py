@@ -1,0 +1,123 @@
+"""The camera over the paper, and the width measurement, as systems."""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from drawing_drake.canvas import CoverageCanvas
+from drawing_drake.measurement.markers import MarkerLayout
+from drawing_drake.measurement.photograph import CameraConfig, photograph
+from drawing_drake.measurement.raster import error_metric
+from drawing_drake.measurement.widths import check_homography, measure_widths
+from drawing_drake.stroke import ReferenceStroke
+
+
+class CanvasCamera(LeafSystem):
+    """Photographs the paper's coverage.
+
+    .. pydrake_system::
+
+        name: CanvasCamera
+        input_ports:
+        - coverage
+        output_ports:
+        - rgb_image
+
+    - coverage: the ``CoverageCanvas`` (abstract), from ``Deposition``.
+    - rgb_image: the photograph, uint8 rows x cols x 3 (abstract numpy
+      array), rendered when evaluated (a 4K frame takes about 0.4 s), so
+      a diagram pays only for the frames it asks for.
+
+    Args:
+      config: the camera; ``world`` effects (``camera_bias``) are already in
+        it.
+      layout: the calibration markers on the sheet.
+      seed: the sensor noise and paper grain seed.
+    """
+
+    def __init__(
+        self,
+        config: CameraConfig,
+        layout: MarkerLayout | None = None,
+        seed: int = 0,
+    ):
+        super().__init__()
+        self._config = config
+        self._layout = layout or MarkerLayout()
+        self._seed = int(seed)
+        self._coverage_port = self.DeclareAbstractInputPort(
+            "coverage", AbstractValue.Make(CoverageCanvas([0, 0, 1, 1], 1.0))
+        )
+        width, height = config.resolution
+        self.DeclareAbstractOutputPort(
+            "rgb_image",
+            lambda: AbstractValue.Make(np.zeros((height, width, 3), np.uint8)),
+            self._calc_image,
+        )
+
+    def _calc_image(self, context, output) -> None:
+        canvas = self._coverage_port.Eval(context)
+        output.set_value(
+            photograph(canvas, self._config, self._layout, self._seed)
+        )
+
+
+class WidthMeasurement(LeafSystem):
+    """Measures the stroke's width along the reference in the photograph.
+
+    .. pydrake_system::
+
+        name: WidthMeasurement
+        input_ports:
+        - rgb_image
+        output_ports:
+        - widths
+        - error_metric
+
+    - rgb_image: the photograph (abstract uint8 array).
+    - widths: width (m) at each reference sample, NaN where not found (all
+      NaN, with a warning, when the image shows no stroke).
+    - error_metric: [V, mean absolute error] (m), over measured samples.
+
+    Args:
+      reference: the reference stroke in the paper frame P.
+      H_paper_from_image: the camera calibration.
+      method: "subpixel" or "contour".
+    """
+
+    def __init__(
+        self,
+        reference: ReferenceStroke,
+        H_paper_from_image,
+        method: str = "subpixel",
+    ):
+        super().__init__()
+        self._reference = reference
+        self._H = check_homography(H_paper_from_image)
+        self._method = method
+        self._image_port = self.DeclareAbstractInputPort(
+            "rgb_image", AbstractValue.Make(np.zeros((1, 1, 3), np.uint8))
+        )
+        self.DeclareVectorOutputPort(
+            "widths", len(reference), self._calc_widths
+        )
+        self.DeclareVectorOutputPort("error_metric", 2, self._calc_metric)
+
+    def _widths(self, context) -> np.ndarray:
+        image = self._image_port.Eval(context)
+        widths, _ = measure_widths(
+            image,
+            self._H,
+            self._reference,
+            method=self._method,
+            source="camera.rgb_image",
+            require_stroke=False,
+        )
+        return widths
+
+    def _calc_widths(self, context, output) -> None:
+        output.SetFromVector(self._widths(context))
+
+    def _calc_metric(self, context, output) -> None:
+        metric = error_metric(self._widths(context), self._reference.width)
+        output.SetFromVector([metric["V_m"], metric["mae_m"]])
