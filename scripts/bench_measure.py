@@ -121,10 +121,11 @@ def main() -> int:
         start = time.perf_counter()
         measure_widths(image, H, reference)
         times.append(time.perf_counter() - start)
+    best, median = min(times) * 1e3, float(np.median(times)) * 1e3
     print(
         f"4K photograph ({image.shape[1]}x{image.shape[0]}), paper's stroke, "
-        f"{len(reference)} samples, subpixel: {min(times) * 1e3:.1f} ms best of "
-        f"7, median {np.median(times) * 1e3:.1f} ms (goal 100 ms)"
+        f"{len(reference)} samples, subpixel: {best:.1f} ms best of 7, "
+        f"median {median:.1f} ms (goal 100 ms)"
     )
     return 0
 
