@@ -213,3 +213,32 @@ def test_measure_and_calibrate_commands(paper_photo, tmp_path, capsys):
     assert "3x3" in capsys.readouterr().err
     assert not (tmp_path / "w.csv").exists()
     write_camera_yaml(tmp_path / "ok.yaml", np.eye(3))
+
+
+def test_camera_system_takes_frames_at_its_period():
+    from pydrake.systems.analysis import Simulator
+
+    from drawing_drake.systems.camera import CanvasCamera
+
+    small = CameraConfig(resolution=[640, 360], focal_length=470.0, period=1.0)
+    camera = CanvasCamera(small)
+    context = camera.CreateDefaultContext()
+    blank = CoverageCanvas(SHEET, 2e-5)
+    inked = CoverageCanvas(SHEET, 2e-5)
+    inked.deposit_capsule((0.06, 0.07), (0.14, 0.07), 3e-3, 3e-3, 0.0)
+    port = camera.GetInputPort("coverage")
+    port.FixValue(context, blank)
+    simulator = Simulator(camera, context)
+    simulator.AdvanceTo(0.1)  # The frame at t = 0: blank paper.
+    port.FixValue(context, inked)
+    before = camera.GetOutputPort("rgb_image").Eval(context).astype(int)
+    simulator.AdvanceTo(1.1)  # The frame at t = 1 s sees the ink.
+    after = camera.GetOutputPort("rgb_image").Eval(context).astype(int)
+    assert np.abs(after - before).max() > 80
+    on_demand = CanvasCamera(
+        CameraConfig(resolution=[640, 360], focal_length=470.0)
+    )
+    demand_context = on_demand.CreateDefaultContext()
+    on_demand.GetInputPort("coverage").FixValue(demand_context, inked)
+    now = on_demand.GetOutputPort("rgb_image").Eval(demand_context).astype(int)
+    assert np.abs(now - after).max() < 20  # Same scene, own noise.

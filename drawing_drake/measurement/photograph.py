@@ -62,6 +62,9 @@ class CameraConfig:
     supersample: int = 2
     # Sensor response: grey' = 255 (grey / 255)^response_gamma; 1 is linear.
     response_gamma: float = 1.0
+    # Frame period (s): the camera photographs what the paper held at the
+    # last multiple of it; 0 photographs the paper as it is when asked.
+    period: float = 0.0
 
 
 def R_CP(config: CameraConfig) -> np.ndarray:

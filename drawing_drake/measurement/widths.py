@@ -16,6 +16,7 @@ Samples where no stroke is found, or whose normal leaves the image, are
 NaN, and a warning says how many.
 """
 
+import functools
 import logging
 import math
 
@@ -94,6 +95,8 @@ def measure_widths(
     max_width: float | None = None,
     source: str = "image",
     require_stroke: bool = True,
+    blur: float | None = None,
+    layout=None,
 ):
     """Widths (m) at each reference sample, NaN where not found.
 
@@ -107,6 +110,11 @@ def measure_widths(
       source: how to name the image in errors.
       require_stroke: raise when no sample finds a stroke (else all NaN,
         with the warning).
+      blur: the image's blur as a Gaussian sigma (m of paper); by default
+        read off the calibration markers (``layout``, default the standard
+        sheet), and 0 where they are not in view. The subpixel method uses
+        it to undo the blur's widening of strokes a few pixels wide.
+      layout: the marker layout, for the blur estimate.
 
     Returns:
       (widths, edges): widths (N,), and (N, 2, 2) edge points in P (m),
@@ -139,6 +147,13 @@ def measure_widths(
             grey, u.astype(np.float32), v.astype(np.float32), cv2.INTER_LINEAR
         )
         widths, left, right = _profile_widths(profiles, offsets)
+        if blur is None:
+            from drawing_drake.measurement.markers import MarkerLayout
+
+            blur = estimate_blur(grey, H, layout or MarkerLayout())
+        corrected = correct_half_maximum(widths, blur)
+        grow = 0.5 * (corrected - widths)
+        widths, left, right = corrected, left - grow, right + grow
     else:
         middle = u.shape[1] // 2
         mask = _stroke_mask(grey, u[:, middle], v[:, middle])
@@ -202,21 +217,44 @@ def _profile_widths(profiles: np.ndarray, offsets: np.ndarray):
     left = np.full(count, np.nan)
     right = np.full(count, np.nan)
     for k in np.flatnonzero(found):
-        p, centre, threshold = profiles[k], darkest[k], level[k]
-        above = np.flatnonzero(p[:centre] > threshold)
-        below = np.flatnonzero(p[centre:] > threshold)
-        if above.size == 0 or below.size == 0:
+        p, centre = profiles[k], darkest[k]
+        crossings = _crossings(p, offsets, centre, level[k])
+        if crossings is None:
             continue
-        i = above[-1]  # p[i] > threshold >= p[i + 1]
-        j = centre + below[0]  # p[j - 1] <= threshold < p[j]
-        a = offsets[i] + (p[i] - threshold) / (p[i] - p[i + 1]) * (
-            offsets[i + 1] - offsets[i]
-        )
-        b = offsets[j - 1] + (threshold - p[j - 1]) / (p[j] - p[j - 1]) * (
-            offsets[j] - offsets[j - 1]
-        )
-        left[k], right[k], widths[k] = a, b, b - a
+        # Second pass: the ink's grey from the raw profile over the band's
+        # middle third (a smoothed minimum is too shallow on a band only a
+        # few pixels wide, which would widen it).
+        a, b = crossings
+        middle = (offsets > a + (b - a) / 3) & (offsets < b - (b - a) / 3)
+        if middle.sum() >= 3:
+            ink_level = float(np.mean(p[middle]))
+        else:
+            window = p[max(centre - 1, 0) : centre + 2]
+            ink_level = float(np.min(window))
+        crossings = _crossings(p, offsets, centre, 0.5 * (paper[k] + ink_level))
+        if crossings is None:
+            continue
+        left[k], right[k] = crossings
+        widths[k] = crossings[1] - crossings[0]
     return widths, left, right
+
+
+def _crossings(p, offsets, centre, threshold):
+    """Offsets where profile ``p`` rises through ``threshold`` either side of
+    ``centre``, linearly interpolated; None where it does not."""
+    above = np.flatnonzero(p[:centre] > threshold)
+    below = np.flatnonzero(p[centre:] > threshold)
+    if above.size == 0 or below.size == 0:
+        return None
+    i = above[-1]  # p[i] > threshold >= p[i + 1]
+    j = centre + below[0]  # p[j - 1] <= threshold < p[j]
+    a = offsets[i] + (p[i] - threshold) / (p[i] - p[i + 1]) * (
+        offsets[i + 1] - offsets[i]
+    )
+    b = offsets[j - 1] + (threshold - p[j - 1]) / (p[j] - p[j - 1]) * (
+        offsets[j] - offsets[j - 1]
+    )
+    return a, b
 
 
 def _stroke_mask(grey: np.ndarray, u, v) -> np.ndarray:
@@ -282,3 +320,96 @@ __all__ = [
     "pixel_size",
     "math",
 ]
+
+
+# --- Fine lines: the blur's bias on half-maximum widths ----------------------
+
+
+@functools.lru_cache(maxsize=1)
+def _half_maximum_table():
+    """(h / sigma, w / sigma) for a band of width w blurred by a Gaussian.
+
+    The profile is Phi((s + w/2)/sigma) - Phi((s - w/2)/sigma); h is the
+    width at half its own peak. h > w for narrow bands, h -> w for wide.
+    """
+    from scipy.special import ndtr
+
+    ratios = np.concatenate(
+        [np.linspace(0.05, 8.0, 400), np.linspace(8.05, 20, 60)]
+    )
+    half = []
+    for r in ratios:
+        peak = ndtr(r / 2) - ndtr(-r / 2)
+        low, high = 0.0, r / 2 + 8.0
+        for _ in range(60):
+            s = 0.5 * (low + high)
+            value = ndtr(s + r / 2) - ndtr(s - r / 2)
+            low, high = (s, high) if value > 0.5 * peak else (low, s)
+        half.append(2 * low)
+    return np.array(half), ratios
+
+
+def correct_half_maximum(widths, sigma: float) -> np.ndarray:
+    """True band widths (m) from half-maximum widths (m) at blur ``sigma``.
+
+    Only narrow strokes change: at h = 6 sigma the correction is under 1e-4
+    of the width.
+    """
+    widths = np.asarray(widths, dtype=float)
+    if not sigma > 0:
+        return widths
+    table_h, table_w = _half_maximum_table()
+    scaled = widths / sigma
+    corrected = np.interp(scaled, table_h, table_w) * sigma
+    narrow = np.isfinite(scaled) & (scaled < table_h[-1])
+    return np.where(narrow, corrected, widths)
+
+
+def estimate_blur(grey, H_paper_from_image, layout) -> float:
+    """The image's blur, as a Gaussian's sigma in paper metres (0 if unknown).
+
+    Read off the markers' straight outer edges: across a blurred step the
+    16 % to 84 % rise is two sigma. The median over every edge found.
+    """
+    H_inv = np.linalg.inv(H_paper_from_image)
+    rows, cols = grey.shape
+    step = 2e-6
+    offsets = np.arange(-1.0e-3, 1.0e-3 + step / 2, step)
+    sigmas = []
+    for corners in layout.corners().values():
+        centre = corners.mean(axis=0)
+        for a, b in zip(corners, np.roll(corners, -1, axis=0), strict=True):
+            along = np.linspace(0.3, 0.7, 9)[:, None]
+            points = a + along * (b - a)
+            edge = (b - a) / np.linalg.norm(b - a)
+            normal = np.array([-edge[1], edge[0]])
+            if normal @ (centre - points[0]) < 0:
+                normal = -normal  # Point into the (dark) marker.
+            xs = points[:, :1] + offsets[None, :] * normal[0]
+            ys = points[:, 1:] + offsets[None, :] * normal[1]
+            u, v = _pixels(H_inv, xs, ys)
+            if (
+                u.min() < 0
+                or v.min() < 0
+                or u.max() > cols - 1
+                or v.max() > rows - 1
+            ):
+                continue
+            profiles = cv2.remap(
+                grey,
+                u.astype(np.float32),
+                v.astype(np.float32),
+                cv2.INTER_LINEAR,
+            ).mean(axis=0)
+            white = np.median(profiles[: len(offsets) // 4])
+            black = np.median(profiles[-len(offsets) // 4 :])
+            if white - black < 50:
+                continue
+            level = (white - profiles) / (white - black)
+            s16 = np.interp(0.16, level, offsets)
+            s84 = np.interp(0.84, level, offsets)
+            if np.all(
+                np.diff(level[len(offsets) // 4 : -len(offsets) // 4]) > -0.05
+            ):
+                sigmas.append(0.5 * (s84 - s16))
+    return float(np.median(sigmas)) if sigmas else 0.0

@@ -1,5 +1,7 @@
 """The camera over the paper, and the width measurement, as systems."""
 
+import copy
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
@@ -28,6 +30,10 @@ class CanvasCamera(LeafSystem):
       array), rendered when evaluated (a 4K frame takes about 0.4 s), so
       a diagram pays only for the frames it asks for.
 
+    With ``config.period`` > 0 the camera takes its frames at that period:
+    it keeps the coverage of its last frame time as abstract state (a
+    canvas copy shares its tiles, so this is cheap) and photographs that.
+
     Args:
       config: the camera; ``world`` effects (``camera_bias``) are already in
         it.
@@ -48,6 +54,14 @@ class CanvasCamera(LeafSystem):
         self._coverage_port = self.DeclareAbstractInputPort(
             "coverage", AbstractValue.Make(CoverageCanvas([0, 0, 1, 1], 1.0))
         )
+        self._frame_index = None
+        if config.period > 0:
+            self._frame_index = self.DeclareAbstractState(
+                AbstractValue.Make(CoverageCanvas([0, 0, 1, 1], 1.0))
+            )
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                config.period, 0.0, self._take_frame
+            )
         width, height = config.resolution
         self.DeclareAbstractOutputPort(
             "rgb_image",
@@ -55,8 +69,15 @@ class CanvasCamera(LeafSystem):
             self._calc_image,
         )
 
+    def _take_frame(self, context, state) -> None:
+        canvas = copy.deepcopy(self._coverage_port.Eval(context))
+        state.get_mutable_abstract_state(self._frame_index).set_value(canvas)
+
     def _calc_image(self, context, output) -> None:
-        canvas = self._coverage_port.Eval(context)
+        if self._frame_index is None:
+            canvas = self._coverage_port.Eval(context)
+        else:
+            canvas = context.get_abstract_state(self._frame_index).get_value()
         output.set_value(
             photograph(canvas, self._config, self._layout, self._seed)
         )
