@@ -72,3 +72,19 @@ class AtomicDirectory:
         else:
             os.replace(self.staging, self.path)
         return False
+
+
+def read_input_bytes(path, error, what: str = "") -> bytes:
+    """The bytes of an input file, or ``error`` naming it and why not.
+
+    Args:
+      path: the file.
+      error: the InputError subclass to raise.
+      what: a word before the path in the message ("scenario"), or "".
+    """
+    path = Path(path)
+    try:
+        return path.read_bytes()
+    except OSError as problem:
+        name = f"{what} {path}" if what else str(path)
+        raise error(f"{name}: cannot be read ({problem.strerror}).") from None

@@ -36,6 +36,7 @@ from drawing_drake.files import (
     atomic_write_bytes,
     atomic_write_text,
 )
+from drawing_drake.measurement.widths import check_homography
 from drawing_drake.planning.plan import Plan, read_plan, write_plan
 from drawing_drake.stroke import (
     ReferenceStroke,
@@ -276,11 +277,4 @@ def _read_homography(path: Path) -> np.ndarray:
 
 
 def _check_homography(H, source: str) -> None:
-    H = np.asarray(H, dtype=float)
-    if H.shape != (3, 3) or not np.all(np.isfinite(H)):
-        raise RunLogError(
-            f"{source}: H_paper_from_image has shape {H.shape}; it must be a "
-            "finite 3x3 matrix."
-        )
-    if abs(np.linalg.det(H)) < 1e-300 or np.linalg.cond(H) > 1e15:
-        raise RunLogError(f"{source}: H_paper_from_image is singular.")
+    check_homography(H, source, RunLogError)

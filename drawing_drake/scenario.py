@@ -24,6 +24,7 @@ from drawing_drake.config import (
     validate_wear_law,
 )
 from drawing_drake.errors import InputError
+from drawing_drake.files import read_input_bytes
 from drawing_drake.measurement.photograph import CameraConfig
 from drawing_drake.planning.ocp_problem import PlannerConfig, validate_planner
 from drawing_drake.planning.surface_map import SurfaceMap, validate_surface_map
@@ -188,12 +189,11 @@ def LoadScenario(
     result = copy.deepcopy(defaults) if defaults is not None else Scenario()
     if filename is not None:
         path = Path(filename)
+        data = read_input_bytes(path, InputError, "scenario")
         try:
-            text = path.read_text()
-        except OSError as error:
-            raise InputError(
-                f"scenario {path}: cannot be read ({error.strerror})."
-            ) from None
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise InputError(f"scenario {path}: is not UTF-8 text.") from None
         result = _load(text, result, f"scenario {path}")
     if scenario_text:
         result = _load(scenario_text, result, "--scenario-text")

@@ -21,7 +21,7 @@ from drawing_drake.csv_table import (
     parse_table,
 )
 from drawing_drake.errors import StrokeFileError
-from drawing_drake.files import atomic_write_text
+from drawing_drake.files import atomic_write_text, read_input_bytes
 
 COLUMNS = ("t", "x", "y", "width")
 
@@ -102,12 +102,7 @@ def read_reference(path) -> ReferenceStroke:
       StrokeFileError: naming the file, line and column of the first problem.
     """
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise StrokeFileError(
-            f"{path}: cannot be read ({error.strerror})."
-        ) from None
+    data = read_input_bytes(path, StrokeFileError)
     return parse_reference(data, source=str(path))
 
 

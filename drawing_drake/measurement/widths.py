@@ -44,16 +44,19 @@ def _grey(image: np.ndarray, source: str) -> np.ndarray:
     )
 
 
-def check_homography(H, source: str = "camera") -> np.ndarray:
-    """H_paper_from_image as a finite, non-singular 3x3 array."""
+def check_homography(H, source: str = "camera", error=InputError) -> np.ndarray:
+    """H_paper_from_image as a finite, non-singular 3x3 array.
+
+    Raises ``error`` (an InputError subclass) naming ``source`` otherwise.
+    """
     H = np.asarray(H, dtype=float)
     if H.shape != (3, 3) or not np.all(np.isfinite(H)):
-        raise InputError(
+        raise error(
             f"{source}: H_paper_from_image has shape {H.shape}; it must be a "
             "finite 3x3 matrix."
         )
     if abs(np.linalg.det(H)) < 1e-300 or np.linalg.cond(H) > 1e15:
-        raise InputError(f"{source}: H_paper_from_image is singular.")
+        raise error(f"{source}: H_paper_from_image is singular.")
     return H
 
 

@@ -19,7 +19,7 @@ from drawing_drake.csv_table import (
     parse_table,
 )
 from drawing_drake.errors import InputError
-from drawing_drake.files import atomic_write_text
+from drawing_drake.files import atomic_write_text, read_input_bytes
 from drawing_drake.stroke import path_headings
 
 COLUMNS = (
@@ -93,12 +93,7 @@ def plan_from_states(t, x, y, z, psi, force, d, width) -> Plan:
 def read_plan(path) -> Plan:
     """Read and validate a ``plan.csv``; raises PlanFileError."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise PlanFileError(
-            f"{path}: cannot be read ({error.strerror})."
-        ) from None
+    data = read_input_bytes(path, PlanFileError)
     table, lines = parse_table(
         data, COLUMNS, source=str(path), error=PlanFileError, min_rows=2
     )
