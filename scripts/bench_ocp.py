@@ -30,6 +30,7 @@ from drawing_drake.config import PlanningModelConfig, ToolConfig
 from drawing_drake.planning.ocp import plan_stroke
 from drawing_drake.planning.ocp_problem import (
     PlannerConfig,
+    choose_heading_branches,
     initial_guess,
     make_problem,
 )
@@ -57,15 +58,19 @@ def casadi_solve(problem):
     d = ca.MX.sym("d_mm", n)
     x = ca.vertcat(z, psi, d)
     force = theta * (z / MM - problem.z_ref) + theta0
+    # The pencil's heading steps, with the planner's chosen branches.
+    heading = (
+        problem.sign[1:] * psi[1:] - problem.sign[:-1] * psi[:-1] + problem.turn
+    )
     width = c_alpha * d / MM * ca.cos(psi)
     cost = dt * (
         ca.sumsqr((width - problem.reference.width) / c.width_tolerance)
         + ca.sumsqr((force - c.nominal_force) / c.force_tolerance)
         + ca.sumsqr(ca.diff(z) / MM / dt / c.z_speed_tolerance)
-        + ca.sumsqr(ca.diff(psi) / dt / c.psi_rate_tolerance)
+        + ca.sumsqr(heading / dt / c.psi_rate_tolerance)
     )
     wear = d[1:] - d[:-1] - MM * K_d * problem.step * force[:-1]
-    constraints = ca.vertcat(wear, ca.diff(z), ca.diff(psi))
+    constraints = ca.vertcat(wear, ca.diff(z), heading)
     zero = np.zeros(n - 1)
     z_rate = MM * c.max_z_speed * dt * np.ones(n - 1)
     psi_rate = c.max_psi_rate * dt * np.ones(n - 1)
@@ -96,6 +101,7 @@ def casadi_solve(problem):
         },
     )
     z0, psi0 = initial_guess(problem)
+    _, psi0 = choose_heading_branches(problem, psi0)
     guess = np.concatenate([MM * z0, psi0, MM * problem.depth(z0)])
     built = time.perf_counter()
     result = solver(
@@ -173,6 +179,7 @@ def main() -> int:
             SurfaceMap(),
             PlannerConfig(),
         )
+        problem, _ = choose_heading_branches(problem, initial_guess(problem)[1])
         peer = best_of(lambda p=problem: casadi_solve(p), args.repeat)
         rows = [("casadi+ipopt", peer)]
         for solver in args.solvers:

@@ -63,11 +63,13 @@ def test_gamma50_tracks_width_and_path(paper_plan):
     error = plan.width[worn_in] - reference.width[worn_in]
     assert np.sqrt(np.mean(error**2)) < 0.05e-3
     assert np.max(np.hypot(plan.x - reference.x, plan.y - reference.y)) < 0.1e-3
-    # psi stays on the max() law's cos branch; force within its bounds.
+    # |psi| stays on the max() law's cos branch; force within its bounds;
+    # the pencil's heading turns no faster than allowed, corner included.
     switch = tool.max_law_switch_angle(TILTED.m, TILTED.gamma)
-    assert np.all(plan.psi >= -1e-9) and np.all(plan.psi <= switch + 1e-9)
+    assert np.all(np.abs(plan.psi) <= switch + 1e-9)
     assert plan.force.min() >= 0.3 - 1e-9 and plan.force.max() <= 4.0 + 1e-9
-    assert np.max(np.abs(plan.omega_psi)) <= 2.0 + 1e-6
+    heading_rate = np.abs(np.diff(plan.headings())) / plan.dt
+    assert heading_rate.max() <= 2.0 + 1e-6
 
 
 def test_second_solver_reaches_the_same_optimum():
@@ -236,3 +238,14 @@ def test_plan_bad_input_exits_2_and_writes_nothing(
     )
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_paper_plan_is_executable_through_the_corner(paper_plan):
+    # The pencil's heading turns through the corner (psi's mirror and the
+    # ellipse's half-turn symmetry): the UR5e follows within its limits.
+    from drawing_drake.planning.motion import plan_to_joint_trajectory
+    from drawing_drake.scenario import Scenario
+
+    trajectory = plan_to_joint_trajectory(paper_plan.plan, Scenario())
+    speed = np.abs(np.diff(trajectory.q, axis=0)) / trajectory.dt
+    assert speed.max() < 0.9 * math.pi

@@ -42,6 +42,7 @@ from drawing_drake.planning.ocp_problem import (
     PlannerConfig,
     PlanningError,
     StrokeProblem,
+    choose_heading_branches,
     initial_guess,
     make_problem,
     reachability_problems,
@@ -166,18 +167,27 @@ def _build_linear_part(problem: StrokeProblem) -> _Program:
     prog.AddQuadraticCost(Q, b, dt * float(offset @ offset), z, is_convex=True)
     if psi is not None:
         limit = c.max_psi_rate * dt
+        sign = np.ones(n) if problem.sign is None else problem.sign
+        turn = np.zeros(n - 1) if problem.turn is None else problem.turn
+        # Heading steps: sign[t+1] psi[t+1] - sign[t] psi[t] + turn[t].
+        S = sparse.diags(
+            [-sign[:-1], sign[1:]], [0, 1], shape=(n - 1, n)
+        ).tocsc()
         inequality(
-            prog.AddLinearConstraint(
-                D, -limit * np.ones(n - 1), limit * np.ones(n - 1), psi
-            ),
-            -limit,
-            limit,
-            lambda z_mm, p: np.diff(p),
+            prog.AddLinearConstraint(S, -limit - turn, limit - turn, psi),
+            -limit - turn,
+            limit - turn,
+            lambda z_mm, p, S=S: S @ p,
             0.25,
         )
         k_psi = 1.0 / (dt * c.psi_rate_tolerance)
+        StS = (S.T @ S).toarray()
         prog.AddQuadraticCost(
-            2 * dt * k_psi**2 * DtD, np.zeros(n), 0.0, psi, is_convex=True
+            2 * dt * k_psi**2 * StS,
+            2 * dt * k_psi**2 * (S.T @ turn),
+            dt * k_psi**2 * float(turn @ turn),
+            psi,
+            is_convex=True,
         )
     else:
         # gamma = 0: W = c_alpha d, linear, so its cost is quadratic too.
@@ -496,13 +506,16 @@ def plan_stroke(
         if config.on_unreachable == "error":
             raise PlanningError(message)
         _log.warning("%s Planning the closest stroke.", message)
+    heading = None
     if warm_start is not None:
         z0, psi0 = _resample(warm_start, reference.t)
         lower, upper = problem.z_bounds
         z0 = np.clip(z0, lower, upper)
-        psi0 = np.clip(psi0, 0.0, problem.psi_max)
+        psi0 = np.abs(psi0)
+        heading = np.interp(reference.t, warm_start.t, warm_start.headings())
     else:
         z0, psi0 = initial_guess(problem)
+    problem, psi0 = choose_heading_branches(problem, psi0, heading)
     built = time.perf_counter()
     z, psi, iterations, status = _solve_scp(problem, z0, psi0)
     if config.solver != "scp":
@@ -558,7 +571,10 @@ def assemble_plan(problem: StrokeProblem, z, psi) -> Plan:
         if problem.config.width_model == "swept"
         else tool.deposition_width
     )
-    width = law(alpha, beta, psi)
+    # The plan's psi carries the chosen sign, so its headings are the
+    # pencil's; the width laws depend on |psi| on the branch used.
+    signed = psi if problem.sign is None else problem.sign * psi
+    width = law(alpha, beta, signed)
     return plan_from_states(
-        reference.t, reference.x, reference.y, z, psi, force, d, width
+        reference.t, reference.x, reference.y, z, signed, force, d, width
     )

@@ -139,6 +139,18 @@ class StrokeProblem:
     width_per_depth: tuple[float, float]
     psi_max: float
     z_bounds: tuple[np.ndarray, np.ndarray]
+    # The pencil's heading is tangent + sign psi + pi/2 + k pi: the ellipse
+    # is the same under psi -> -psi and a half turn. ``sign`` (N + 1,) and
+    # ``turn`` (N,), the tangent's change plus the k pi, are chosen before
+    # solving (``choose_heading_branches``) so that heading_rate is linear.
+    sign: np.ndarray | None = None
+    turn: np.ndarray | None = None
+
+    def heading_steps(self, psi):
+        """Change of the pencil's heading per step (rad), (N,)."""
+        sign = np.ones(self.size) if self.sign is None else self.sign
+        turn = np.zeros(self.size - 1) if self.turn is None else self.turn
+        return sign[1:] * psi[1:] - sign[:-1] * psi[:-1] + turn
 
     @property
     def dt(self) -> float:
@@ -177,7 +189,7 @@ class StrokeProblem:
                 ((self.force(z) - c.nominal_force) / c.force_tolerance) ** 2
             )
             + np.sum((np.diff(z) / dt / c.z_speed_tolerance) ** 2)
-            + np.sum((np.diff(psi) / dt / c.psi_rate_tolerance) ** 2)
+            + np.sum((self.heading_steps(psi) / dt / c.psi_rate_tolerance) ** 2)
         )
         return float(dt * terms)
 
@@ -271,6 +283,104 @@ def reachability_problems(problem: StrokeProblem) -> list[str]:
             f"({narrow.size} of {len(reference)} samples too narrow)"
         )
     return found
+
+
+def choose_heading_branches(problem: StrokeProblem, psi, heading=None):
+    """The problem with each sample's psi sign and half turns chosen.
+
+    From the guess ``psi`` (>= 0): the pencil's heading tangent + psi +
+    pi/2, taken modulo a half turn and spread to the allowed turning rate,
+    gives one continuous heading; each sample's branch is read off it (the
+    sign of its psi and how many half turns it is from the tangent's). The
+    branches are then consistent along the whole stroke, and through the
+    paper's corner the heading turns by about 18 deg, not 90.
+
+    ``heading``, when given (a warm start's), is used instead of the one
+    built from ``psi``.
+
+    Returns (problem, psi0): the problem with ``sign`` and ``turn``, and
+    the guess's |psi| on those branches, within [0, psi_max].
+    """
+    if problem.psi_max == 0:
+        return problem, psi
+    tangent = np.unwrap(problem.reference.tangent_headings())
+    if heading is None:
+        raw = tangent + psi + math.pi / 2
+        steps = (np.diff(raw) + math.pi / 2) % math.pi - math.pi / 2
+        heading = raw[0] + np.concatenate([[0.0], np.cumsum(steps)])
+    heading = _feasible_heading(
+        heading,
+        tangent,
+        problem.psi_max,
+        0.9 * problem.config.max_psi_rate * problem.dt,
+    )
+    relative = heading - tangent - math.pi / 2
+    half_turns = np.round(relative / math.pi)
+    reduced = relative - half_turns * math.pi
+    sign = np.where(reduced >= 0, 1.0, -1.0)
+    turn = np.diff(tangent) + np.diff(half_turns) * math.pi
+    psi0 = np.clip(np.abs(reduced), 0.0, problem.psi_max)
+    return dc.replace(problem, sign=sign, turn=turn), psi0
+
+
+def _feasible_heading(guess, tangent, psi_max, step):
+    """The heading nearest ``guess`` that keeps |psi| <= psi_max (modulo
+    the ellipse's symmetries) and turns at most ``step`` per sample.
+
+    Each sample allows the intervals tangent + pi/2 + k pi +- psi_max; the
+    headings reachable from the start (forward) and able to go on to the
+    end (backward) are intersected, then the path is picked greedily.
+    """
+    n = len(guess)
+
+    def allowed(t):
+        centre = tangent[t] + math.pi / 2
+        k0 = round((guess[t] - centre) / math.pi)
+        return [
+            (centre + k * math.pi - psi_max, centre + k * math.pi + psi_max)
+            for k in range(k0 - 3, k0 + 4)
+        ]
+
+    def merge(intervals):
+        out = []
+        for lo, hi in sorted(intervals):
+            if out and lo <= out[-1][1]:
+                out[-1] = (out[-1][0], max(out[-1][1], hi))
+            else:
+                out.append((lo, hi))
+        return out
+
+    def intersect(a, b):
+        out = []
+        for lo1, hi1 in a:
+            for lo2, hi2 in b:
+                lo, hi = max(lo1, lo2), min(hi1, hi2)
+                if lo <= hi:
+                    out.append((lo, hi))
+        return merge(out)
+
+    def dilate(a):
+        return merge([(lo - step, hi + step) for lo, hi in a])
+
+    reach = [allowed(0)]
+    for t in range(1, n):
+        reach.append(intersect(dilate(reach[-1]), allowed(t)))
+        if not reach[-1]:
+            return guess  # No feasible path; the solver will say so.
+    for t in range(n - 2, -1, -1):
+        reach[t] = intersect(reach[t], dilate(reach[t + 1]))
+    path = np.empty(n)
+    window = reach[0]
+    for t in range(n):
+        best = None
+        for lo, hi in window:
+            value = min(max(guess[t], lo), hi)
+            if best is None or abs(value - guess[t]) < abs(best - guess[t]):
+                best = value
+        path[t] = best
+        if t + 1 < n:
+            window = intersect(reach[t + 1], [(best - step, best + step)])
+    return path
 
 
 def initial_guess(problem: StrokeProblem):

@@ -68,10 +68,14 @@ class Plan:
     def headings(self) -> np.ndarray:
         """Heading (rad) of the ellipse's major axis, the pencil's lean, in P.
 
-        The path's own tangent plus psi plus pi/2, unwrapped.
+        The path's own tangent plus psi plus pi/2, unwrapped modulo a half
+        turn: the contact ellipse is the same turned by pi, so the pencil
+        takes the nearer of the two at every step.
         """
         tangent = path_headings(self.x, self.y)
-        return np.unwrap(tool.major_axis_heading(tangent, self.psi))
+        heading = tool.major_axis_heading(tangent, self.psi)
+        steps = (np.diff(heading) + np.pi / 2) % np.pi - np.pi / 2
+        return heading[0] + np.concatenate([[0.0], np.cumsum(steps)])
 
     def table(self) -> dict:
         return {name: getattr(self, name) for name in COLUMNS}

@@ -1,0 +1,1 @@
+"""Learning the tool: force map, wear, and the iterations that use them."""

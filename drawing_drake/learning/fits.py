@@ -1,0 +1,129 @@
+"""The paper's fits: the force map by least squares, and the wear.
+
+Both read only what a station measures (``measured.csv`` and the camera's
+``widths.csv`` of run logs), never the world's truth.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from scipy import stats
+
+from drawing_drake import tool
+from drawing_drake.config import ToolConfig
+from drawing_drake.errors import InputError
+from drawing_drake.planning.surface_map import SurfaceMap
+
+#: Measured force (N) above which a sample counts as in contact.
+CONTACT_FORCE = 0.1
+
+
+@dc.dataclass
+class Fit:
+    """A fitted parameter vector with its uncertainty.
+
+    Attributes:
+      values: the estimates.
+      intervals: 95 % confidence half-widths, one per value.
+      residual_std: the residuals' standard deviation.
+      samples: how many samples the fit used.
+    """
+
+    values: np.ndarray
+    intervals: np.ndarray
+    residual_std: float
+    samples: int
+
+
+def _least_squares(A, b, names, what):
+    A, b = np.asarray(A, float), np.asarray(b, float)
+    n, k = A.shape
+    if n <= k + 1:
+        raise InputError(
+            f"{what}: {n} samples cannot determine {k} parameters {names}; "
+            f"at least {k + 2} are needed."
+        )
+    scale = np.linalg.norm(A, axis=0)
+    if np.any(scale == 0):
+        raise InputError(
+            f"{what}: the data does not vary; {names} undetermined."
+        )
+    condition = np.linalg.cond(A / scale)
+    if condition > 1e8:
+        raise InputError(
+            f"{what}: the data cannot tell {names} apart (condition number "
+            f"{condition:.3g}); vary the inputs more."
+        )
+    values, *_ = np.linalg.lstsq(A, b, rcond=None)
+    residual = b - A @ values
+    dof = n - k
+    sigma2 = float(residual @ residual) / dof
+    covariance = sigma2 * np.linalg.inv(A.T @ A)
+    t = stats.t.ppf(0.975, dof)
+    return Fit(values, t * np.sqrt(np.diag(covariance)), math.sqrt(sigma2), n)
+
+
+def fit_force(penetration, force) -> Fit:
+    """theta, theta0 of F = theta (z - z_ref) + theta0 by ordinary least
+    squares (the paper's Theta-hat = (Z^T Z)^-1 Z^T F).
+
+    Args:
+      penetration: z_ref - z (m), positive when pressing.
+      force: measured normal force (N).
+    """
+    depth = np.asarray(penetration, float)
+    force = np.asarray(force, float)
+    keep = np.isfinite(depth) & np.isfinite(force) & (force > CONTACT_FORCE)
+    A = np.column_stack([-depth[keep], np.ones(keep.sum())])
+    return _least_squares(A, force[keep], ["theta", "theta0"], "force fit")
+
+
+def run_penetration(measured: dict, surface: SurfaceMap) -> np.ndarray:
+    """z_ref(x, y) - z (m) of each measured sample."""
+    return surface.height(measured["x"], measured["y"]) - measured["z"]
+
+
+def wear_design(measured, widths, tool_config: ToolConfig, width_model="paper"):
+    """Rows (a, b, c) of W = a + b K_d: the width model's prediction.
+
+    d(t) = d0 + K_d S(t), S the measured force times the measured path,
+    summed; the width law is linear in d at the measured psi, so W is
+    linear in K_d. ``c`` is the measured width; NaN rows are dropped.
+    """
+    x, y = measured["x"], measured["y"]
+    force = np.maximum(np.asarray(measured["force"], float), 0.0)
+    step = np.hypot(np.diff(x), np.diff(y))
+    S = np.concatenate([[0.0], np.cumsum(force[:-1] * step)])
+    c_alpha, c_beta = tool.ellipse_axes(1.0, tool_config.m, tool_config.gamma)
+    psi = tool.fold_psi(np.asarray(measured["psi"], float))
+    if tool_config.gamma == 0:
+        psi = np.zeros_like(psi)
+    if width_model == "swept":
+        per_depth = tool.swept_width(c_alpha, c_beta, psi)
+    else:
+        per_depth = tool.deposition_width(c_alpha, c_beta, psi)
+    a = per_depth * tool_config.d0
+    b = per_depth * S
+    c = np.asarray(widths, float)
+    keep = np.isfinite(c) & np.isfinite(b)
+    return a[keep], b[keep], c[keep]
+
+
+def fit_wear(runs, tool_config: ToolConfig, width_model="paper") -> Fit:
+    """K_d (1/N) and a width offset (m) from drawn strokes.
+
+    Args:
+      runs: (measured, widths) pairs: ``measured.csv`` columns and the
+        camera's widths per sample (the same length).
+
+    The offset absorbs what the width law gets wrong at d0 (the paper's
+    max() law under-reads the swept ellipse by a few percent), so it is not
+    mistaken for wear. Returns values [K_d, offset].
+    """
+    rows = [wear_design(m, w, tool_config, width_model) for m, w in runs]
+    a = np.concatenate([r[0] for r in rows])
+    b = np.concatenate([r[1] for r in rows])
+    c = np.concatenate([r[2] for r in rows])
+    A = np.column_stack([b, np.ones(len(b))])
+    return _least_squares(A, c - a, ["K_d", "width offset"], "wear fit")

@@ -1,0 +1,170 @@
+"""Iterative learning: plan, draw, photograph, measure, refit, again.
+
+Iteration j plans the reference with the current estimates (warm-started
+from the last plan), draws it on the station, measures its widths in the
+photograph, and refits the force map (theta, theta0) from every force
+sample so far and the wear K_d from every stroke so far. Only measured
+ports and images are read; the world's truth never is.
+
+Re-sharpening: the paper learns "after every iterative attempt of the
+stroke", each stroke "independent, and not drawn over the previous", and
+sharpens the pencil to its initial state after its offline fit. We read that
+as each iteration starting from the sharpened tip (``resharpen=True``, the
+default). With ``resharpen=False`` the wear carries over: the world's tip
+starts where the last stroke left it, and the planner starts from its own
+prediction of that.
+"""
+
+import copy
+import dataclasses as dc
+import logging
+import math
+
+import numpy as np
+
+from drawing_drake.errors import InputError
+from drawing_drake.experiments.station_run import StationRun, run_on_station
+from drawing_drake.learning.fits import fit_force, fit_wear, run_penetration
+from drawing_drake.measurement.raster import (
+    error_metric,
+    excluded_near_features,
+)
+from drawing_drake.planning.ocp import plan_stroke
+from drawing_drake.runlog import write_run
+from drawing_drake.scenario import Scenario
+from drawing_drake.stroke import ReferenceStroke
+from drawing_drake.world import TipOffset
+
+_log = logging.getLogger(__name__)
+
+
+@dc.dataclass
+class IterationRecord:
+    """One iteration: its error and the estimates learned after it."""
+
+    iteration: int
+    V: float  # The paper's error metric (m).
+    mae: float  # Mean absolute width error (m).
+    theta: float
+    theta0: float
+    K_d: float
+    theta_interval: float
+    K_d_interval: float
+    photo: np.ndarray | None = None
+
+
+def learn_iteratively(
+    scenario: Scenario,
+    reference: ReferenceStroke,
+    iterations: int,
+    *,
+    out_dir=None,
+    resharpen: bool = True,
+    keep_photos=(),
+) -> list[IterationRecord]:
+    """Run ``iterations`` plan-draw-measure-learn cycles; see the module.
+
+    Args:
+      out_dir: where to write each iteration's run log (iteration_NN), or
+        None.
+      keep_photos: iteration numbers whose photograph the records keep.
+    """
+    if not (isinstance(iterations, int) and iterations >= 1):
+        raise InputError(
+            f"iterations = {iterations!r}: must be an integer >= 1."
+        )
+    model = copy.deepcopy(scenario.planning_model)
+    tool_estimate = copy.deepcopy(scenario.tool)
+    world = copy.deepcopy(scenario.world)
+    penetration, force = [], []
+    strokes = []
+    plan = None
+    records = []
+    span = 1.5 * 2 * float(np.max(reference.width))
+    edges = excluded_near_features(reference, span)
+    for j in range(1, iterations + 1):
+        config = copy.deepcopy(scenario.planner)
+        config.on_unreachable = "warn"
+        result = plan_stroke(
+            reference,
+            tool_estimate,
+            model,
+            surface=scenario.surface_map,
+            config=config,
+            warm_start=plan,
+        )
+        plan = result.plan
+        this = copy.deepcopy(scenario)
+        this.planning_model = copy.deepcopy(model)
+        this.tool = copy.deepcopy(tool_estimate)
+        this.world = copy.deepcopy(world)
+        run = run_on_station(this, plan, reference, iteration=j)
+        if out_dir is not None:
+            write_run(run.log, f"{out_dir}/iteration_{j:02d}")
+        metric = error_metric(run.log.widths["width"], reference.width)
+        _learn(run, scenario, penetration, force, strokes, edges)
+        force_fit = fit_force(
+            np.concatenate(penetration), np.concatenate(force)
+        )
+        theta, theta0 = (float(v) for v in force_fit.values)
+        if theta >= 0:
+            _log.warning(
+                "iteration %d: the force fit gave theta = %.4g N/m >= 0 "
+                "(nonphysical); keeping theta = %.4g.",
+                j,
+                theta,
+                model.theta,
+            )
+        else:
+            model.theta, model.theta0 = theta, theta0
+        wear_fit = fit_wear(strokes, scenario.tool, config.width_model)
+        model.K_d = max(float(wear_fit.values[0]), 0.0)
+        if records and metric["V_m"] > 2.0 * records[-1].V:
+            _log.warning(
+                "iteration %d diverges: V = %.4g mm after %.4g mm; learned "
+                "theta = %.4g N/m, K_d = %.4g 1/N.",
+                j,
+                metric["V_m"] * 1e3,
+                records[-1].V * 1e3,
+                model.theta,
+                model.K_d,
+            )
+        records.append(
+            IterationRecord(
+                iteration=j,
+                V=metric["V_m"],
+                mae=metric["mae_m"],
+                theta=model.theta,
+                theta0=model.theta0,
+                K_d=model.K_d,
+                theta_interval=float(force_fit.intervals[0]),
+                K_d_interval=float(wear_fit.intervals[0]),
+                photo=run.log.canvas if j in keep_photos else None,
+            )
+        )
+        _log.info(
+            "gamma %.0f deg, iteration %d: V %.3f mm, MAE %.4f mm; learned "
+            "theta %.1f N/m, theta0 %.3f N, K_d %.3g 1/N",
+            math.degrees(scenario.tool.gamma),
+            j,
+            metric["V_m"] * 1e3,
+            metric["mae_m"] * 1e3,
+            model.theta,
+            model.theta0,
+            model.K_d,
+        )
+        if not resharpen:
+            # The world's tip carries its wear; the planner its prediction.
+            worn = float(run.true_tip_state[-1, 0]) - scenario.tool.d0
+            world.effects.tip_offset = TipOffset(offset=worn)
+            tool_estimate.d0 = float(plan.d[-1])
+    return records
+
+
+def _learn(run: StationRun, scenario, penetration, force, strokes, edges):
+    measured = run.log.measured
+    penetration.append(run_penetration(measured, scenario.surface_map))
+    force.append(np.asarray(measured["force"], float))
+    widths = np.array(run.log.widths["width"], dtype=float)
+    widths[edges] = np.nan
+    strokes.append((measured, widths))
