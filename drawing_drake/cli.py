@@ -294,6 +294,26 @@ def _build_parser() -> argparse.ArgumentParser:
         "--out", type=Path, required=True, help="camera.yaml to write"
     )
 
+    experiment = commands.add_parser(
+        "experiment", help="the paper's experiment (and others)"
+    )
+    experiments = experiment.add_subparsers(dest="experiment", required=True)
+    paper_experiment = experiments.add_parser(
+        "paper", help="gamma = 0 against gamma = 50 deg, iteration by iteration"
+    )
+    paper_experiment.add_argument(
+        "--iterations", type=int, default=10, help="iterations per gamma"
+    )
+    paper_experiment.add_argument(
+        "--out", type=Path, default=Path("out/paper"), help="output directory"
+    )
+    paper_experiment.add_argument(
+        "--jobs", type=int, default=1, help="parallel processes (up to 2)"
+    )
+    paper_experiment.add_argument(
+        "--scenario-text", default=None, help="YAML overriding both scenarios"
+    )
+
     demo = commands.add_parser(
         "demo",
         help=(
@@ -567,6 +587,31 @@ def _run_camera(args) -> int:
     return 0
 
 
+def _run_experiment(args) -> int:
+    from drawing_drake.experiments.paper import run_paper_experiment
+
+    if not (1 <= args.iterations <= 100):
+        raise InputError(
+            f"--iterations {args.iterations}: must be in [1, 100]."
+        )
+    if not (1 <= args.jobs <= 64):
+        raise InputError(f"--jobs {args.jobs}: must be in [1, 64].")
+    start = time.perf_counter()
+    errors = run_paper_experiment(
+        args.out,
+        iterations=args.iterations,
+        jobs=args.jobs,
+        scenario_text=args.scenario_text,
+    )
+    for gamma, values in errors.items():
+        shown = ", ".join(f"{v * 1e3:.1f}" for v in values)
+        print(f"gamma = {gamma} deg: V per iteration (mm): {shown}")
+    print(f"took {time.perf_counter() - start:.1f} s")
+    for name in ("summary.md", "errors.csv", "comparison.png"):
+        print(f"wrote {Path(args.out) / name}")
+    return 0
+
+
 def _run_simulate(args) -> int:
     from drawing_drake.experiments.station_run import run_on_station
     from drawing_drake.measurement.raster import error_metric
@@ -648,6 +693,8 @@ def main(argv=None) -> int:
             return _run_measure(args)
         if args.command == "camera":
             return _run_camera(args)
+        if args.command == "experiment":
+            return _run_experiment(args)
         return _run_demo(args)
     except InputError as error:
         print(f"drawing-drake: error: {error}", file=sys.stderr)

@@ -22,5 +22,10 @@ world:
     torque_noise: 0.003
     period: 0.002
   effects: {}
+# Plan with the ellipse's exact swept width. The paper's max() law
+# under-reads it by 3 % at the 1.0 mm leg's psi (22 deg) and by 25 % at the
+# 0.7 mm leg's (50 deg), and no K_d can make up for a wrong width law: with
+# max() the wear fit learns K_d 2-4x too large (docs/model.md).
+planner: {width_model: swept}
 driver: !Ur5eSimDriver {}
 seed: 0

@@ -1,0 +1,101 @@
+"""Learning: the fits against known values, and the paper's experiment."""
+
+import numpy as np
+import pytest
+
+from drawing_drake.errors import InputError
+from drawing_drake.experiments.station_run import run_on_station
+from drawing_drake.learning.fits import fit_force, fit_wear, run_penetration
+from drawing_drake.learning.iterate import learn_iteratively
+from drawing_drake.planning.nominal import nominal_plan
+from drawing_drake.planning.surface_map import SurfaceMap
+from drawing_drake.scenario import LoadScenario
+from drawing_drake.stroke import line_stroke, paper_stroke
+
+FAST = "motion: {approach_time: 0.5, touch_down_time: 0.3, lift_off_time: 0.2}"
+
+
+def test_force_fit_recovers_a_known_line():
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.2e-3, 1.2e-3, 400)
+    force = 2000.0 * depth + 0.1 + 0.03 * rng.standard_normal(400)
+    fit = fit_force(depth, force)
+    theta, theta0 = fit.values
+    assert theta == pytest.approx(-2000.0, rel=0.01)
+    assert abs(theta - -2000.0) < fit.intervals[0]
+    assert abs(theta0 - 0.1) < fit.intervals[1]
+    assert fit.residual_std == pytest.approx(0.03, rel=0.15)
+
+
+def test_force_fit_refuses_undetermined_data():
+    with pytest.raises(InputError, match="2 samples cannot determine"):
+        fit_force([1e-3, 2e-3], [2.0, 4.0])
+    with pytest.raises(InputError, match="cannot tell"):
+        fit_force(np.full(50, 1e-3), np.full(50, 2.0))
+
+
+def test_force_fit_on_the_station_within_5_percent():
+    from tests.test_station import _press_sweep
+
+    scenario = LoadScenario(scenario_text=FAST)
+    run = _press_sweep(scenario)
+    measured = run.log.measured
+    fit = fit_force(run_penetration(measured, SurfaceMap()), measured["force"])
+    assert fit.values[0] == pytest.approx(scenario.world.theta, rel=0.05)
+
+
+def _strokes(scenario_text):
+    scenario = LoadScenario(scenario_text=FAST + "\n" + scenario_text)
+    runs = []
+    for force, y in ((1.5, 0.05), (2.5, 0.07), (3.5, 0.09)):
+        reference = line_stroke(length=0.08, start=(0.06, y), width=1.0e-3)
+        plan = nominal_plan(
+            reference, scenario.tool, scenario.planning_model, force=force
+        )
+        run = run_on_station(scenario, plan, reference)
+        widths = np.array(run.log.widths["width"])
+        widths[:15], widths[-15:] = np.nan, np.nan  # The end caps.
+        runs.append((run.log.measured, widths))
+    return scenario, runs
+
+
+@pytest.mark.parametrize("K_d", [1.0e-3, 2.0e-3])
+def test_wear_fit_recovers_the_true_K_d_from_three_strokes(K_d):
+    # The world's truth changes what is learned: a faster wearing pencil
+    # is learned as such.
+    scenario, runs = _strokes(f"world: {{K_d: {K_d}}}")
+    fit = fit_wear(runs, scenario.tool, "swept")
+    assert fit.values[0] == pytest.approx(K_d, rel=0.10)
+
+
+def test_learning_improves_and_reads_no_truth():
+    scenario = LoadScenario(
+        filename="models/scenarios/paper_gamma50.yaml", scenario_text=FAST
+    )
+    records = learn_iteratively(scenario, paper_stroke(), 2)
+    assert records[1].V < records[0].V
+    # Learned from measurements only: close to, not equal to, the truth.
+    assert records[-1].theta == pytest.approx(scenario.world.theta, rel=0.02)
+    assert records[-1].theta != scenario.world.theta
+    assert records[-1].K_d == pytest.approx(scenario.world.K_d, rel=0.10)
+
+
+def test_paper_experiment_writes_its_results(tmp_path):
+    from drawing_drake.experiments.paper import run_paper_experiment
+
+    out = tmp_path / "paper"
+    errors = run_paper_experiment(out, iterations=2, scenario_text=FAST)
+    assert all(t < p for t, p in zip(errors["50"], errors["0"], strict=True))
+    names = {p.name for p in out.iterdir()}
+    assert names >= {
+        "errors.csv",
+        "parameters.csv",
+        "comparison.png",
+        "strokes_gamma0.png",
+        "strokes_gamma50.png",
+        "summary.md",
+        "runs",
+    }
+    lines = (out / "errors.csv").read_text().splitlines()
+    assert lines[0] == "gamma_deg,iteration,V,mae_mm" and len(lines) == 5
+    assert "better at every iteration" in (out / "summary.md").read_text()
