@@ -1,8 +1,8 @@
 """Widths read straight off the coverage raster, and the paper's metric V.
 
 The raster is the world's truth of where graphite lies, so this is the
-reference measurement the camera's is judged against (and, until the camera
-lands, the station's measurement).
+reference measurement the camera's is judged against (scripts/bench_measure.py,
+tests) and what the open-loop demo reports.
 """
 
 import math
