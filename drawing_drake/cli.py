@@ -294,6 +294,24 @@ def _build_parser() -> argparse.ArgumentParser:
         "--out", type=Path, required=True, help="camera.yaml to write"
     )
 
+    calibrate = commands.add_parser(
+        "calibrate", help="calibrations run on the station"
+    )
+    calibrations = calibrate.add_subparsers(dest="calibration", required=True)
+    force_calibration = calibrations.add_parser(
+        "force",
+        help="sinusoidal penetration sweeps; theta, theta0 by least squares",
+    )
+    force_calibration.add_argument(
+        "--scenario", type=Path, default=None, help="scenario YAML file"
+    )
+    force_calibration.add_argument(
+        "--scenario-text", default=None, help="YAML overriding the scenario"
+    )
+    force_calibration.add_argument(
+        "--out", type=Path, required=True, help="output directory"
+    )
+
     experiment = commands.add_parser(
         "experiment", help="the paper's experiment (and others)"
     )
@@ -587,6 +605,24 @@ def _run_camera(args) -> int:
     return 0
 
 
+def _run_calibrate(args) -> int:
+    from drawing_drake.learning.calibration import calibrate_force
+    from drawing_drake.scenario import LoadScenario
+
+    scenario = LoadScenario(
+        filename=args.scenario, scenario_text=args.scenario_text
+    )
+    fit = calibrate_force(scenario, args.out)
+    print(
+        f"theta = {fit['theta']:.1f} +- {fit['theta_ci95']:.1f} N/m, theta0 ="
+        f" {fit['theta0']:.3f} +- {fit['theta0_ci95']:.3f} N (95 %), "
+        f"residual {fit['residual_std']:.3f} N over {fit['samples']} samples"
+        f"\nwrote {Path(args.out) / 'force.yaml'} and "
+        f"{Path(args.out) / 'force.png'}"
+    )
+    return 0
+
+
 def _run_experiment(args) -> int:
     from drawing_drake.experiments.paper import run_paper_experiment
 
@@ -695,6 +731,8 @@ def main(argv=None) -> int:
             return _run_camera(args)
         if args.command == "experiment":
             return _run_experiment(args)
+        if args.command == "calibrate":
+            return _run_calibrate(args)
         return _run_demo(args)
     except InputError as error:
         print(f"drawing-drake: error: {error}", file=sys.stderr)

@@ -1,0 +1,54 @@
+"""Force calibration on the station: the true stiffness within 5 %."""
+
+import pytest
+from pydrake.common.yaml import yaml_load
+
+from drawing_drake.cli import main
+from drawing_drake.errors import InputError
+from drawing_drake.learning.calibration import calibrate_force
+from drawing_drake.scenario import LoadScenario
+
+FAST = "motion: {approach_time: 0.5, touch_down_time: 0.3, lift_off_time: 0.2}"
+
+
+def test_force_calibration_command(tmp_path, capsys):
+    out = tmp_path / "force"
+    code = main(
+        [
+            "calibrate",
+            "force",
+            "--scenario-text",
+            FAST + "\nworld: {theta: -2500.0}",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    fitted = yaml_load(filename=str(out / "force.yaml"))["planning_model"]
+    assert fitted["theta"] == pytest.approx(-2500.0, rel=0.05)
+    assert abs(fitted["theta0"]) < 0.05
+    assert {p.name for p in out.iterdir()} >= {
+        "force.yaml",
+        "fit.yaml",
+        "force.csv",
+        "force.png",
+        "runs",
+    }
+    # A scenario includes the result as it is.
+    scenario = LoadScenario(scenario_text=(out / "force.yaml").read_text())
+    assert scenario.planning_model.theta == fitted["theta"]
+
+
+def test_a_sensor_that_reads_nothing_is_named(tmp_path):
+    # The paper 4.9 mm below where the planner thinks: the tip never
+    # touches, and a noiseless sensor reads zero.
+    scenario = LoadScenario(
+        scenario_text=FAST
+        + "\nworld: {force_sensor: {force_noise: 0.0, torque_noise: 0.0},"
+        " effects: {surface_height: {bumps: [{center: [0.1, 0.075],"
+        " radius: 1.0, height: -0.0049}]}}}"
+    )
+    out = tmp_path / "force"
+    with pytest.raises(InputError, match="never over 0.1 N"):
+        calibrate_force(scenario, out, places=[(0.1, 0.075)])
+    assert not out.exists()
