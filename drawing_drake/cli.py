@@ -312,6 +312,20 @@ def _build_parser() -> argparse.ArgumentParser:
         "--out", type=Path, required=True, help="output directory"
     )
 
+    surface_calibration = calibrations.add_parser(
+        "surface",
+        help="touch off on a grid; the surface map z_ref(x, y)",
+    )
+    surface_calibration.add_argument(
+        "--scenario", type=Path, default=None, help="scenario YAML file"
+    )
+    surface_calibration.add_argument(
+        "--scenario-text", default=None, help="YAML overriding the scenario"
+    )
+    surface_calibration.add_argument(
+        "--out", type=Path, required=True, help="output directory"
+    )
+
     experiment = commands.add_parser(
         "experiment", help="the paper's experiment (and others)"
     )
@@ -606,12 +620,23 @@ def _run_camera(args) -> int:
 
 
 def _run_calibrate(args) -> int:
-    from drawing_drake.learning.calibration import calibrate_force
+    from drawing_drake.learning.calibration import (
+        calibrate_force,
+        calibrate_surface,
+    )
     from drawing_drake.scenario import LoadScenario
 
     scenario = LoadScenario(
         filename=args.scenario, scenario_text=args.scenario_text
     )
+    if args.calibration == "surface":
+        surface = calibrate_surface(scenario, args.out)
+        print(
+            f"surface map about {surface.origin} m: coefficients "
+            f"{surface.coefficients}\nwrote {Path(args.out) / 'surface.yaml'}"
+            f" and {Path(args.out) / 'surface.png'}"
+        )
+        return 0
     fit = calibrate_force(scenario, args.out)
     print(
         f"theta = {fit['theta']:.1f} +- {fit['theta_ci95']:.1f} N/m, theta0 ="

@@ -52,3 +52,29 @@ def test_a_sensor_that_reads_nothing_is_named(tmp_path):
     with pytest.raises(InputError, match="never over 0.1 N"):
         calibrate_force(scenario, out, places=[(0.1, 0.075)])
     assert not out.exists()
+
+
+def test_surface_calibration_recovers_a_tilt(tmp_path):
+    from drawing_drake.learning.calibration import calibrate_surface
+    from drawing_drake.world import surface_height
+
+    scenario = LoadScenario(
+        scenario_text=FAST
+        + "\nworld: {effects: {surface_height: {slope: [0.004, -0.003],"
+        " origin: [0.1, 0.075]}}}"
+    )
+    out = tmp_path / "surface"
+    surface = calibrate_surface(scenario, out)
+    x, y = [0.05, 0.1, 0.15], [0.04, 0.075, 0.11]
+    for xi in x:
+        for yi in y:
+            truth = float(
+                surface_height(xi, yi, scenario.world.effects.surface_height)
+            )
+            assert float(surface.height(xi, yi)) == pytest.approx(
+                truth, abs=0.05e-3
+            )
+    loaded = LoadScenario(scenario_text=(out / "surface.yaml").read_text())
+    assert float(loaded.surface_map.height(0.16, 0.12)) == pytest.approx(
+        float(surface.height(0.16, 0.12))
+    )

@@ -128,3 +128,125 @@ def _plot(path, depth, force, theta, theta0) -> None:
     figure.savefig(temporary)
     plt.close(figure)
     temporary.replace(path)
+
+
+#: The touch-off grid in P (m): x and y values.
+GRID_X = (0.04, 0.10, 0.16)
+GRID_Y = (0.03, 0.075, 0.12)
+
+
+def touch_off_plan(place, start=0.5e-3, end=-1.5e-3, speed=1e-3, dt=0.008):
+    """A plan descending at ``place`` from ``start`` to ``end`` (m in P, the
+    nominal surface at 0) at ``speed`` (m/s), and its reference."""
+    count = int(round(abs(start - end) / speed / dt)) + 1
+    t = np.arange(count) * dt
+    z = np.linspace(start, end, count)
+    x, y = np.full(count, place[0]), np.full(count, place[1])
+    zero = np.zeros(count)
+    plan = plan_from_states(t, x, y, z, zero, zero, zero + 1e-3, zero)
+    return plan, ReferenceStroke(t, x, y, zero)
+
+
+def contact_height(measured) -> float:
+    """Where the measured force, fitted linearly in z, reaches zero (m)."""
+    force = np.asarray(measured["force"], float)
+    z = np.asarray(measured["z"], float)
+    pressing = force > 3 * CONTACT_FORCE
+    if pressing.sum() < 5:
+        raise InputError(
+            f"touch-off at ({measured['x'][0] * 1e3:.1f}, "
+            f"{measured['y'][0] * 1e3:.1f}) mm: the force passed "
+            f"{3 * CONTACT_FORCE} N at only {int(pressing.sum())} samples "
+            f"(max {force.max():.3f} N); the paper is not where the descent "
+            "reaches."
+        )
+    slope, intercept = np.polyfit(z[pressing], force[pressing], 1)
+    return float(-intercept / slope)
+
+
+def calibrate_surface(scenario: Scenario, out_dir, xs=GRID_X, ys=GRID_Y):
+    """Touch off on a grid, fit z_ref(x, y) (degree 2), write ``out_dir``.
+
+    Returns the fitted SurfaceMap; writes ``surface.yaml`` (a scenario's
+    ``surface_map``), ``points.csv``, the run logs and ``surface.png``.
+    """
+    from drawing_drake.planning.surface_map import SurfaceMap
+
+    points, runs = [], []
+    for x in xs:
+        for y in ys:
+            plan, reference = touch_off_plan((x, y))
+            run = run_on_station(scenario, plan, reference, notes="touch-off")
+            points.append((x, y, contact_height(run.log.measured)))
+            runs.append(run)
+    points = np.array(points)
+    origin = [float(np.mean(xs)), float(np.mean(ys))]
+    dx, dy = points[:, 0] - origin[0], points[:, 1] - origin[1]
+    A = np.column_stack([np.ones(len(dx)), dy, dy**2, dx, dx * dy, dx**2])
+    if len(points) < 7:
+        raise InputError(
+            f"surface calibration: {len(points)} touch-off points cannot fit "
+            "the 6 coefficients of a quadratic surface with any check; use "
+            "at least 7 (a 3 x 3 grid gives 9)."
+        )
+    c, *_ = np.linalg.lstsq(A, points[:, 2], rcond=None)
+    c = [float(v) for v in c]
+    surface = SurfaceMap(
+        coefficients=[[c[0], c[1], c[2]], [c[3], c[4]], [c[5]]], origin=origin
+    )
+    residual = points[:, 2] - surface.height(points[:, 0], points[:, 1])
+    with AtomicDirectory(out_dir) as staging:
+        atomic_write_text(
+            staging / "surface.yaml",
+            "# The surface map fitted to the touch-offs; include in a "
+            "scenario.\n"
+            + yaml_dump(
+                {
+                    "surface_map": {
+                        "coefficients": [
+                            list(map(float, row))
+                            for row in surface.coefficients
+                        ],
+                        "origin": origin,
+                    }
+                }
+            ),
+        )
+        rows = ["x,y,z_contact,residual"] + [
+            f"{p[0]!r},{p[1]!r},{p[2]!r},{r!r}"
+            for p, r in zip(points, residual, strict=True)
+        ]
+        atomic_write_text(staging / "points.csv", "\n".join(rows) + "\n")
+        for k, run in enumerate(runs):
+            write_run(run.log, staging / f"runs/point_{k}")
+        _plot_surface(staging / "surface.png", points, surface)
+    return surface
+
+
+def _plot_surface(path, points, surface) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure = plt.figure(figsize=(6, 4.5), dpi=120)
+    axes = figure.add_subplot(projection="3d")
+    gx, gy = np.meshgrid(
+        np.linspace(points[:, 0].min(), points[:, 0].max(), 20),
+        np.linspace(points[:, 1].min(), points[:, 1].max(), 20),
+    )
+    axes.plot_surface(
+        gx * 1e3, gy * 1e3, surface.height(gx, gy) * 1e3, alpha=0.4
+    )
+    axes.scatter(
+        points[:, 0] * 1e3, points[:, 1] * 1e3, points[:, 2] * 1e3, c="r"
+    )
+    axes.set_xlabel("x (mm)")
+    axes.set_ylabel("y (mm)")
+    axes.set_zlabel("contact z (mm)")
+    axes.set_title("Surface map: touch-off points and fit")
+    figure.tight_layout()
+    temporary = path.with_suffix(".tmp.png")
+    figure.savefig(temporary)
+    plt.close(figure)
+    temporary.replace(path)
