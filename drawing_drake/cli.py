@@ -30,6 +30,17 @@ def _finite(text: str) -> float:
     return value
 
 
+def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--scenario", type=Path, default=None, help="scenario YAML file"
+    )
+    parser.add_argument(
+        "--scenario-text",
+        default=None,
+        help="YAML that overrides the scenario file, e.g. '{seed: 3}'",
+    )
+
+
 def _add_timing(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--speed", type=_finite, default=0.025, help="path speed (m/s)"
@@ -168,12 +179,7 @@ def _build_parser() -> argparse.ArgumentParser:
     plan.add_argument(
         "--reference", type=Path, required=True, help="reference.csv"
     )
-    plan.add_argument(
-        "--scenario", type=Path, default=None, help="scenario YAML file"
-    )
-    plan.add_argument(
-        "--scenario-text", default=None, help="YAML overriding the scenario"
-    )
+    _add_scenario_options(plan)
     plan.add_argument(
         "--solver",
         choices=["scp", "snopt", "ipopt"],
@@ -204,14 +210,7 @@ def _build_parser() -> argparse.ArgumentParser:
             "station and write a run log"
         ),
     )
-    simulate.add_argument(
-        "--scenario", type=Path, default=None, help="scenario YAML file"
-    )
-    simulate.add_argument(
-        "--scenario-text",
-        default=None,
-        help="YAML that overrides the scenario file, e.g. '{seed: 3}'",
-    )
+    _add_scenario_options(simulate)
     simulate.add_argument("--plan", type=Path, default=None, help="plan.csv")
     simulate.add_argument(
         "--reference",
@@ -302,12 +301,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "force",
         help="sinusoidal penetration sweeps; theta, theta0 by least squares",
     )
-    force_calibration.add_argument(
-        "--scenario", type=Path, default=None, help="scenario YAML file"
-    )
-    force_calibration.add_argument(
-        "--scenario-text", default=None, help="YAML overriding the scenario"
-    )
+    _add_scenario_options(force_calibration)
     force_calibration.add_argument(
         "--out", type=Path, required=True, help="output directory"
     )
@@ -316,12 +310,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "surface",
         help="touch off on a grid; the surface map z_ref(x, y)",
     )
-    surface_calibration.add_argument(
-        "--scenario", type=Path, default=None, help="scenario YAML file"
-    )
-    surface_calibration.add_argument(
-        "--scenario-text", default=None, help="YAML overriding the scenario"
-    )
+    _add_scenario_options(surface_calibration)
     surface_calibration.add_argument(
         "--out", type=Path, required=True, help="output directory"
     )

@@ -21,6 +21,7 @@ from drawing_drake.files import (
     atomic_write_text,
 )
 from drawing_drake.learning.iterate import learn_iteratively
+from drawing_drake.plots import new_figure, save_figure
 from drawing_drake.scenario import LoadScenario
 from drawing_drake.stroke import paper_stroke
 
@@ -94,12 +95,8 @@ def _crop(photo):
 
 
 def _plot(path: Path, results) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axes = plt.subplots(figsize=(6, 4), dpi=120)
+    figure = new_figure(figsize=(6, 4), dpi=120)
+    axes = figure.add_subplot()
     for gamma, records in sorted(results.items(), key=lambda kv: float(kv[0])):
         axes.plot(
             [r.iteration for r in records],
@@ -112,11 +109,7 @@ def _plot(path: Path, results) -> None:
     axes.set_title("Width error, perpendicular vs tilted pencil")
     axes.legend()
     axes.grid(True, alpha=0.3)
-    figure.tight_layout()
-    temporary = path.with_suffix(".tmp.png")
-    figure.savefig(temporary)
-    plt.close(figure)
-    temporary.replace(path)
+    save_figure(figure, path)
 
 
 def _verdict(better: bool) -> str:

@@ -22,6 +22,7 @@ from drawing_drake.learning.fits import (
     run_penetration,
 )
 from drawing_drake.planning.plan import plan_from_states
+from drawing_drake.plots import new_figure, save_figure
 from drawing_drake.runlog import write_run
 from drawing_drake.scenario import Scenario
 from drawing_drake.stroke import ReferenceStroke
@@ -96,12 +97,8 @@ def calibrate_force(scenario: Scenario, out_dir, places=PLACES) -> dict:
 
 
 def _plot(path, depth, force, theta, theta0) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axes = plt.subplots(figsize=(6, 4), dpi=120)
+    figure = new_figure(figsize=(6, 4), dpi=120)
+    axes = figure.add_subplot()
     contact = force > CONTACT_FORCE
     axes.plot(
         depth[contact] * 1e3,
@@ -123,11 +120,7 @@ def _plot(path, depth, force, theta, theta0) -> None:
     axes.set_title("Force calibration")
     axes.legend()
     axes.grid(True, alpha=0.3)
-    figure.tight_layout()
-    temporary = path.with_suffix(".tmp.png")
-    figure.savefig(temporary)
-    plt.close(figure)
-    temporary.replace(path)
+    save_figure(figure, path)
 
 
 #: The touch-off grid in P (m): x and y values.
@@ -224,12 +217,7 @@ def calibrate_surface(scenario: Scenario, out_dir, xs=GRID_X, ys=GRID_Y):
 
 
 def _plot_surface(path, points, surface) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure = plt.figure(figsize=(6, 4.5), dpi=120)
+    figure = new_figure(figsize=(6, 4.5), dpi=120)
     axes = figure.add_subplot(projection="3d")
     gx, gy = np.meshgrid(
         np.linspace(points[:, 0].min(), points[:, 0].max(), 20),
@@ -245,8 +233,4 @@ def _plot_surface(path, points, surface) -> None:
     axes.set_ylabel("y (mm)")
     axes.set_zlabel("contact z (mm)")
     axes.set_title("Surface map: touch-off points and fit")
-    figure.tight_layout()
-    temporary = path.with_suffix(".tmp.png")
-    figure.savefig(temporary)
-    plt.close(figure)
-    temporary.replace(path)
+    save_figure(figure, path)

@@ -1,0 +1,26 @@
+"""Figures for reports: drawn headless, written atomically."""
+
+import io
+
+from drawing_drake.files import atomic_write_bytes
+
+
+def new_figure(**kwargs):
+    """A matplotlib figure on the headless Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt.figure(**kwargs)
+
+
+def save_figure(figure, path) -> None:
+    """Write ``figure`` as PNG to ``path`` atomically, and close it."""
+    import matplotlib.pyplot as plt
+
+    buffer = io.BytesIO()
+    figure.tight_layout()
+    figure.savefig(buffer, format="png")
+    plt.close(figure)
+    atomic_write_bytes(path, buffer.getvalue())
