@@ -41,6 +41,22 @@ def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_parallel_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="independent runs in parallel processes (default 1)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="a Dask scheduler (tcp://host:8786) to run them on instead; "
+        "needs the cluster extra",
+    )
+
+
 def _add_timing(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--speed", type=_finite, default=0.025, help="path speed (m/s)"
@@ -302,6 +318,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="sinusoidal penetration sweeps; theta, theta0 by least squares",
     )
     _add_scenario_options(force_calibration)
+    _add_parallel_options(force_calibration)
     force_calibration.add_argument(
         "--out", type=Path, required=True, help="output directory"
     )
@@ -311,7 +328,23 @@ def _build_parser() -> argparse.ArgumentParser:
         help="touch off on a grid; the surface map z_ref(x, y)",
     )
     _add_scenario_options(surface_calibration)
+    _add_parallel_options(surface_calibration)
     surface_calibration.add_argument(
+        "--out", type=Path, required=True, help="output directory"
+    )
+
+    wear_calibration = calibrations.add_parser(
+        "wear",
+        help="strokes at three forces; K_d (and d0) from force, path, widths",
+    )
+    _add_scenario_options(wear_calibration)
+    _add_parallel_options(wear_calibration)
+    wear_calibration.add_argument(
+        "--fit-d0",
+        action="store_true",
+        help="fit the sharpened depth d0 too (instead of a width offset)",
+    )
+    wear_calibration.add_argument(
         "--out", type=Path, required=True, help="output directory"
     )
 
@@ -328,9 +361,7 @@ def _build_parser() -> argparse.ArgumentParser:
     paper_experiment.add_argument(
         "--out", type=Path, default=Path("out/paper"), help="output directory"
     )
-    paper_experiment.add_argument(
-        "--jobs", type=int, default=1, help="parallel processes (up to 2)"
-    )
+    _add_parallel_options(paper_experiment)
     paper_experiment.add_argument(
         "--scenario-text", default=None, help="YAML overriding both scenarios"
     )
@@ -609,48 +640,73 @@ def _run_camera(args) -> int:
 
 
 def _run_calibrate(args) -> int:
+    from drawing_drake.experiments.runner import check_parallel
     from drawing_drake.learning.calibration import (
         calibrate_force,
         calibrate_surface,
+        calibrate_wear,
     )
     from drawing_drake.scenario import LoadScenario
 
+    check_parallel(args.jobs, args.scheduler)
     scenario = LoadScenario(
         filename=args.scenario, scenario_text=args.scenario_text
     )
+    parallel = {
+        "jobs": args.jobs,
+        "scheduler": args.scheduler,
+        "progress": not args.quiet,
+    }
+    out = Path(args.out)
     if args.calibration == "surface":
-        surface = calibrate_surface(scenario, args.out)
+        surface = calibrate_surface(scenario, out, **parallel)
         print(
             f"surface map about {surface.origin} m: coefficients "
-            f"{surface.coefficients}\nwrote {Path(args.out) / 'surface.yaml'}"
-            f" and {Path(args.out) / 'surface.png'}"
+            f"{surface.coefficients}\nwrote {out / 'surface.yaml'}"
+            f" and {out / 'surface.png'}"
         )
         return 0
-    fit = calibrate_force(scenario, args.out)
+    if args.calibration == "wear":
+        fit = calibrate_wear(scenario, out, fit_d0=args.fit_d0, **parallel)
+        second = (
+            f"d0 = {fit['d0'] * 1e3:.4f} +- {fit['d0_ci95'] * 1e3:.4f} mm"
+            if args.fit_d0
+            else f"width offset {fit['width_offset'] * 1e3:.4f} +- "
+            f"{fit['width_offset_ci95'] * 1e3:.4f} mm"
+        )
+        print(
+            f"K_d = {fit['K_d']:.4g} +- {fit['K_d_ci95']:.2g} 1/N, {second} "
+            f"(95 %), residual {fit['residual_std'] * 1e6:.1f} um over "
+            f"{fit['samples']} widths\nwrote {out / 'wear.yaml'} and "
+            f"{out / 'wear.png'}"
+        )
+        return 0
+    fit = calibrate_force(scenario, out, **parallel)
     print(
         f"theta = {fit['theta']:.1f} +- {fit['theta_ci95']:.1f} N/m, theta0 ="
         f" {fit['theta0']:.3f} +- {fit['theta0_ci95']:.3f} N (95 %), "
         f"residual {fit['residual_std']:.3f} N over {fit['samples']} samples"
-        f"\nwrote {Path(args.out) / 'force.yaml'} and "
-        f"{Path(args.out) / 'force.png'}"
+        f"\nwrote {out / 'force.yaml'} and {out / 'force.png'}"
     )
     return 0
 
 
 def _run_experiment(args) -> int:
     from drawing_drake.experiments.paper import run_paper_experiment
+    from drawing_drake.experiments.runner import check_parallel
 
     if not (1 <= args.iterations <= 100):
         raise InputError(
             f"--iterations {args.iterations}: must be in [1, 100]."
         )
-    if not (1 <= args.jobs <= 64):
-        raise InputError(f"--jobs {args.jobs}: must be in [1, 64].")
+    check_parallel(args.jobs, args.scheduler)
     start = time.perf_counter()
     errors = run_paper_experiment(
         args.out,
         iterations=args.iterations,
         jobs=args.jobs,
+        scheduler=args.scheduler,
+        progress=not args.quiet,
         scenario_text=args.scenario_text,
     )
     for gamma, values in errors.items():

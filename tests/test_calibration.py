@@ -1,11 +1,11 @@
-"""Force calibration on the station: the true stiffness within 5 %."""
+"""Calibrations on the station: force, surface and wear against the truth."""
 
 import pytest
 from pydrake.common.yaml import yaml_load
 
 from drawing_drake.cli import main
 from drawing_drake.errors import InputError
-from drawing_drake.learning.calibration import calibrate_force
+from drawing_drake.learning.calibration import calibrate_force, calibrate_wear
 from drawing_drake.scenario import LoadScenario
 
 FAST = "motion: {approach_time: 0.5, touch_down_time: 0.3, lift_off_time: 0.2}"
@@ -64,7 +64,7 @@ def test_surface_calibration_recovers_a_tilt(tmp_path):
         " origin: [0.1, 0.075]}}}"
     )
     out = tmp_path / "surface"
-    surface = calibrate_surface(scenario, out)
+    surface = calibrate_surface(scenario, out, jobs=2)
     x, y = [0.05, 0.1, 0.15], [0.04, 0.075, 0.11]
     for xi in x:
         for yi in y:
@@ -78,3 +78,53 @@ def test_surface_calibration_recovers_a_tilt(tmp_path):
     assert float(loaded.surface_map.height(0.16, 0.12)) == pytest.approx(
         float(surface.height(0.16, 0.12))
     )
+
+
+def test_wear_calibration_recovers_K_d_and_a_tip_offset(tmp_path, capsys):
+    out = tmp_path / "wear"
+    code = main(
+        [
+            "calibrate",
+            "wear",
+            "--fit-d0",
+            "--scenario",
+            "models/scenarios/paper_gamma50.yaml",
+            "--scenario-text",
+            FAST
+            + "\nworld: {K_d: 1.5e-3, effects: {tip_offset: {offset: 0.1e-3}}}",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0, capsys.readouterr().err
+    included = yaml_load(filename=str(out / "wear.yaml"))
+    assert included["planning_model"]["K_d"] == pytest.approx(1.5e-3, rel=0.1)
+    # The sharpened tip is 0.1 mm deeper than the scenario's 1.8 mm.
+    assert included["tool"]["d0"] == pytest.approx(1.9e-3, abs=0.02e-3)
+    assert {p.name for p in out.iterdir()} >= {
+        "wear.yaml",
+        "fit.yaml",
+        "widths.csv",
+        "wear.png",
+        "runs",
+    }
+    scenario = LoadScenario(
+        filename="models/scenarios/paper_gamma50.yaml",
+        scenario_text=(out / "wear.yaml").read_text(),
+    )
+    assert scenario.tool.d0 == included["tool"]["d0"]
+    assert scenario.tool.m == pytest.approx(5.45)
+
+
+def test_wear_calibration_refuses_strokes_that_never_press(tmp_path):
+    # The paper 4.9 mm below where the planner thinks, a noiseless sensor.
+    scenario = LoadScenario(
+        scenario_text=FAST
+        + "\nworld: {force_sensor: {force_noise: 0.0, torque_noise: 0.0},"
+        " effects: {surface_height: {bumps: [{center: [0.1, 0.075],"
+        " radius: 1.0, height: -0.0049}]}}}"
+    )
+    out = tmp_path / "wear"
+    with pytest.raises(InputError, match="wrist sensor read at most 0.000 N"):
+        calibrate_wear(scenario, out, strokes=[(1.5, (0.06, 0.05))])
+    assert not out.exists()

@@ -10,11 +10,11 @@ comparison plot ``comparison.png``, the strokes at iterations 1, 2, 5 and 10
 under ``runs/``, and ``summary.md``.
 """
 
-import concurrent.futures as futures
 from pathlib import Path
 
 import numpy as np
 
+from drawing_drake.experiments.runner import run_all
 from drawing_drake.files import (
     AtomicDirectory,
     atomic_write_bytes,
@@ -46,19 +46,33 @@ def _run_configuration(job):
 
 
 def run_paper_experiment(
-    out_dir, *, iterations: int = 10, jobs: int = 1, scenario_text=None
+    out_dir,
+    *,
+    iterations: int = 10,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    progress: bool = True,
+    scenario_text=None,
 ) -> dict:
-    """Run both configurations and write the results; returns errors."""
+    """Run both configurations and write the results; returns errors.
+
+    ``jobs`` processes here, or the Dask ``scheduler``, run the two
+    configurations (see ``experiments.runner``)."""
     with AtomicDirectory(out_dir) as staging:
         work = [
             (g, f, iterations, scenario_text, str(staging / f"runs/gamma{g}"))
             for g, f in CONFIGURATIONS
         ]
-        if jobs > 1:
-            with futures.ProcessPoolExecutor(max_workers=jobs) as pool:
-                results = dict(pool.map(_run_configuration, work))
-        else:
-            results = dict(map(_run_configuration, work))
+        results = dict(
+            run_all(
+                _run_configuration,
+                work,
+                jobs=jobs,
+                scheduler=scheduler,
+                progress=progress,
+                description="configurations",
+            )
+        )
         _write_results(staging, results)
     return {g: [r.V for r in records] for g, records in results.items()}
 

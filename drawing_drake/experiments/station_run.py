@@ -241,3 +241,39 @@ def measured_rows(scenario: Scenario, plan: Plan, pose, wrench) -> dict:
         "psi": psi,
         "force": wrench[:, :3] @ normal_B,
     }
+
+
+def draw_job(job) -> StationRun:
+    """``run_on_station`` for the runner: job is (scenario YAML, plan,
+    reference, notes), picklable for other processes and machines."""
+    from drawing_drake.scenario import LoadScenario
+
+    scenario_yaml, plan, reference, notes = job
+    scenario = LoadScenario(scenario_text=scenario_yaml)
+    return run_on_station(scenario, plan, reference, notes=notes)
+
+
+def draw_all(
+    scenario: Scenario,
+    plans,
+    *,
+    notes="",
+    jobs=1,
+    scheduler=None,
+    progress=True,
+) -> list[StationRun]:
+    """Draw each (plan, reference) of ``plans`` on the station, as
+    independent runs through the runner."""
+    from drawing_drake.experiments.runner import run_all
+    from drawing_drake.scenario import dump_scenario
+
+    text = dump_scenario(scenario)
+    work = [(text, plan, reference, notes) for plan, reference in plans]
+    return run_all(
+        draw_job,
+        work,
+        jobs=jobs,
+        scheduler=scheduler,
+        progress=progress,
+        description=notes or "strokes",
+    )

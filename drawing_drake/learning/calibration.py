@@ -1,11 +1,14 @@
-"""Calibrations that run on a station: the force map (and, later, more).
+"""Calibrations that run on a station: the force map, the surface, the wear.
 
 ``calibrate_force`` is the paper's offline force calibration: sinusoidal
 penetration sweeps at several places on the sheet, the force read at the
 wrist sensor (``ur5e.tcp_force_measured``), and ordinary least squares for
-theta and theta0 with 95 % intervals. It writes the fitted parameters as
-YAML a scenario can include, the data, the sweeps' run logs and the
-force-against-penetration plot.
+theta and theta0 with 95 % intervals. ``calibrate_surface`` touches off on a
+grid and fits the surface map; ``calibrate_wear`` draws strokes at three
+forces and fits K_d (and d0 when asked) from the measured force, path and
+widths. Each writes its parameters as YAML a scenario can include, its data,
+its run logs and its plot. The runs are independent and go through the one
+runner (``jobs``, ``scheduler``).
 """
 
 import math
@@ -14,13 +17,16 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump
 
 from drawing_drake.errors import InputError
-from drawing_drake.experiments.station_run import run_on_station
+from drawing_drake.experiments.station_run import draw_all
 from drawing_drake.files import AtomicDirectory, atomic_write_text
 from drawing_drake.learning.fits import (
     CONTACT_FORCE,
     fit_force,
+    fit_wear,
     run_penetration,
+    wear_design,
 )
+from drawing_drake.measurement.raster import excluded_near_features
 from drawing_drake.planning.plan import plan_from_states
 from drawing_drake.plots import new_figure, save_figure
 from drawing_drake.runlog import write_run
@@ -44,22 +50,25 @@ def sweep_plan(place, depths=(0.2e-3, 1.2e-3), seconds=3.0, dt=0.008):
     return plan, ReferenceStroke(t, x, y, zero)
 
 
-def calibrate_force(scenario: Scenario, out_dir, places=PLACES) -> dict:
+def calibrate_force(
+    scenario: Scenario, out_dir, places=PLACES, **parallel
+) -> dict:
     """Run the sweeps, fit theta and theta0, write ``out_dir``; returns
     the fit as a dict (values, intervals, residual std, samples).
+
+    ``parallel``: ``jobs``, ``scheduler`` and ``progress`` for the runner.
 
     Raises:
       InputError: when the sensor reads no contact, or the data cannot
         determine the fit; nothing is written then.
     """
-    depth_all, force_all, runs = [], [], []
-    for place in places:
-        plan, reference = sweep_plan(place)
-        run = run_on_station(scenario, plan, reference, notes="force sweep")
+    depth_all, force_all = [], []
+    plans = [sweep_plan(place) for place in places]
+    runs = draw_all(scenario, plans, notes="force sweep", **parallel)
+    for run in runs:
         measured = run.log.measured
         depth_all.append(run_penetration(measured, scenario.surface_map))
         force_all.append(np.asarray(measured["force"], float))
-        runs.append(run)
     depth = np.concatenate(depth_all)
     force = np.concatenate(force_all)
     if not np.any(force > CONTACT_FORCE):
@@ -157,7 +166,9 @@ def contact_height(measured) -> float:
     return float(-intercept / slope)
 
 
-def calibrate_surface(scenario: Scenario, out_dir, xs=GRID_X, ys=GRID_Y):
+def calibrate_surface(
+    scenario: Scenario, out_dir, xs=GRID_X, ys=GRID_Y, **parallel
+):
     """Touch off on a grid, fit z_ref(x, y) (degree 2), write ``out_dir``.
 
     Returns the fitted SurfaceMap; writes ``surface.yaml`` (a scenario's
@@ -165,23 +176,24 @@ def calibrate_surface(scenario: Scenario, out_dir, xs=GRID_X, ys=GRID_Y):
     """
     from drawing_drake.planning.surface_map import SurfaceMap
 
-    points, runs = [], []
-    for x in xs:
-        for y in ys:
-            plan, reference = touch_off_plan((x, y))
-            run = run_on_station(scenario, plan, reference, notes="touch-off")
-            points.append((x, y, contact_height(run.log.measured)))
-            runs.append(run)
-    points = np.array(points)
-    origin = [float(np.mean(xs)), float(np.mean(ys))]
-    dx, dy = points[:, 0] - origin[0], points[:, 1] - origin[1]
-    A = np.column_stack([np.ones(len(dx)), dy, dy**2, dx, dx * dy, dx**2])
-    if len(points) < 7:
+    places = [(x, y) for x in xs for y in ys]
+    if len(places) < 7:
         raise InputError(
-            f"surface calibration: {len(points)} touch-off points cannot fit "
+            f"surface calibration: {len(places)} touch-off points cannot fit "
             "the 6 coefficients of a quadratic surface with any check; use "
             "at least 7 (a 3 x 3 grid gives 9)."
         )
+    plans = [touch_off_plan(place) for place in places]
+    runs = draw_all(scenario, plans, notes="touch-off", **parallel)
+    points = np.array(
+        [
+            (x, y, contact_height(run.log.measured))
+            for (x, y), run in zip(places, runs, strict=True)
+        ]
+    )
+    origin = [float(np.mean(xs)), float(np.mean(ys))]
+    dx, dy = points[:, 0] - origin[0], points[:, 1] - origin[1]
+    A = np.column_stack([np.ones(len(dx)), dy, dy**2, dx, dx * dy, dx**2])
     c, *_ = np.linalg.lstsq(A, points[:, 2], rcond=None)
     c = [float(v) for v in c]
     surface = SurfaceMap(
@@ -233,4 +245,126 @@ def _plot_surface(path, points, surface) -> None:
     axes.set_ylabel("y (mm)")
     axes.set_zlabel("contact z (mm)")
     axes.set_title("Surface map: touch-off points and fit")
+    save_figure(figure, path)
+
+
+#: The wear strokes: (force (N), start [x, y] in P (m)), 80 mm lines along x.
+WEAR_STROKES = ((1.5, (0.06, 0.05)), (2.5, (0.06, 0.07)), (3.5, (0.06, 0.09)))
+
+
+def wear_strokes(scenario: Scenario, strokes=WEAR_STROKES):
+    """Open-loop line plans pressing at each stroke's force with the
+    scenario's estimates, and their references."""
+    from drawing_drake.planning.nominal import nominal_plan
+    from drawing_drake.stroke import line_stroke
+
+    plans = []
+    for force, start in strokes:
+        reference = line_stroke(length=0.08, start=start, width=1.0e-3)
+        plan = nominal_plan(
+            reference, scenario.tool, scenario.planning_model, force=force
+        )
+        plans.append((plan, reference))
+    return plans
+
+
+def calibrate_wear(
+    scenario: Scenario,
+    out_dir,
+    *,
+    fit_d0: bool = False,
+    strokes=WEAR_STROKES,
+    **parallel,
+) -> dict:
+    """Draw the wear strokes, fit K_d (and d0 with ``fit_d0``) from the
+    measured force, path and widths, write ``out_dir``.
+
+    Writes ``wear.yaml`` (``planning_model.K_d``, and ``tool.d0`` when
+    fitted; a scenario includes it), ``fit.yaml``, ``widths.csv`` (measured
+    and fitted widths), the run logs and ``wear.png``. Returns the fit as a
+    dict.
+
+    Raises:
+      InputError: when the strokes left too few measured widths, or none
+        pressed; nothing is written then.
+    """
+    width_model = scenario.planner.width_model
+    runs = draw_all(
+        scenario, wear_strokes(scenario, strokes), notes="wear", **parallel
+    )
+    pairs = []
+    for run in runs:
+        measured, reference = run.log.measured, run.log.reference
+        force = np.asarray(measured["force"], float)
+        if not np.any(force > CONTACT_FORCE):
+            raise InputError(
+                f"wear calibration: the wrist sensor read at most "
+                f"{np.max(force):.3f} N along a stroke planned for "
+                f"{run.log.plan.force[0]:.2f} N; is it streaming, and does "
+                "the tip reach the paper?"
+            )
+        widths = np.array(run.log.widths["width"], dtype=float)
+        span = 1.5 * 2 * float(np.max(reference.width))
+        widths[excluded_near_features(reference, span)] = np.nan
+        pairs.append((measured, widths))
+    fit = fit_wear(pairs, scenario.tool, width_model, fit_d0=fit_d0)
+    K_d = float(fit.values[0])
+    second = "d0" if fit_d0 else "width_offset"
+    result = {
+        "K_d": K_d,
+        "K_d_ci95": float(fit.intervals[0]),
+        second: float(fit.values[1]),
+        f"{second}_ci95": float(fit.intervals[1]),
+        "width_model": width_model,
+        "residual_std": fit.residual_std,
+        "samples": fit.samples,
+    }
+    if K_d <= 0:
+        raise InputError(
+            f"wear calibration: the fit gave K_d = {K_d:.3g} +- "
+            f"{fit.intervals[0]:.2g} 1/N (<= 0): the widths did not grow "
+            "along the strokes; press harder or draw longer strokes."
+        )
+    included = {"planning_model": {"K_d": K_d}}
+    if fit_d0:
+        included["tool"] = {"d0": float(fit.values[1])}
+    predicted = []
+    for measured, widths in pairs:
+        a, b, c = wear_design(measured, widths, scenario.tool, width_model)
+        scale = float(fit.values[1]) / scenario.tool.d0 if fit_d0 else 1.0
+        offset = 0.0 if fit_d0 else float(fit.values[1])
+        predicted.append((c, a * scale + b * K_d + offset))
+    with AtomicDirectory(out_dir) as staging:
+        atomic_write_text(
+            staging / "wear.yaml",
+            "# The wear fitted to the strokes; include in a scenario.\n"
+            + yaml_dump(included),
+        )
+        atomic_write_text(staging / "fit.yaml", yaml_dump(result))
+        rows = ["stroke,measured_width,fitted_width"] + [
+            f"{k},{m!r},{p!r}"
+            for k, (c, w) in enumerate(predicted)
+            for m, p in zip(c, w, strict=True)
+        ]
+        atomic_write_text(staging / "widths.csv", "\n".join(rows) + "\n")
+        for k, run in enumerate(runs):
+            write_run(run.log, staging / f"runs/stroke_{k}")
+        _plot_wear(staging / "wear.png", predicted, strokes, K_d)
+    return result
+
+
+def _plot_wear(path, predicted, strokes, K_d) -> None:
+    figure = new_figure(figsize=(6, 4), dpi=120)
+    axes = figure.add_subplot()
+    for (measured, fitted), (force, _) in zip(predicted, strokes, strict=True):
+        samples = np.arange(len(measured))
+        (line,) = axes.plot(
+            samples, measured * 1e3, ".", ms=2, label=f"{force:.1f} N measured"
+        )
+        axes.plot(samples, fitted * 1e3, "-", color=line.get_color())
+    axes.set_xlabel("measured sample along the stroke")
+    axes.set_ylabel("width (mm)")
+    axes.set_title(f"Wear calibration: K_d = {K_d:.3g} 1/N (lines: fit)")
+    axes.legend()
+    axes.grid(True, alpha=0.3)
     save_figure(figure, path)

@@ -110,20 +110,26 @@ def wear_design(measured, widths, tool_config: ToolConfig, width_model="paper"):
     return a[keep], b[keep], c[keep]
 
 
-def fit_wear(runs, tool_config: ToolConfig, width_model="paper") -> Fit:
-    """K_d (1/N) and a width offset (m) from drawn strokes.
+def fit_wear(
+    runs, tool_config: ToolConfig, width_model="paper", *, fit_d0=False
+) -> Fit:
+    """K_d (1/N) and a width offset (m), or K_d and d0 (m), from strokes.
 
     Args:
       runs: (measured, widths) pairs: ``measured.csv`` columns and the
         camera's widths per sample (the same length).
+      fit_d0: fit the sharpened depth d0 instead of the offset.
 
     The offset absorbs what the width law gets wrong at d0 (the paper's
     max() law under-reads the swept ellipse by a few percent), so it is not
-    mistaken for wear. Returns values [K_d, offset].
+    mistaken for wear. Returns values [K_d, offset] or [K_d, d0].
     """
     rows = [wear_design(m, w, tool_config, width_model) for m, w in runs]
     a = np.concatenate([r[0] for r in rows])
     b = np.concatenate([r[1] for r in rows])
     c = np.concatenate([r[2] for r in rows])
+    if fit_d0:
+        A = np.column_stack([b, a / tool_config.d0])
+        return _least_squares(A, c, ["K_d", "d0"], "wear fit")
     A = np.column_stack([b, np.ones(len(b))])
     return _least_squares(A, c - a, ["K_d", "width offset"], "wear fit")
