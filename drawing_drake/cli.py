@@ -366,6 +366,34 @@ def _build_parser() -> argparse.ArgumentParser:
         "--scenario-text", default=None, help="YAML overriding both scenarios"
     )
 
+    diagnose = commands.add_parser(
+        "diagnose",
+        help=(
+            "where the sim-to-real gap lies, which unmodelled effect causes "
+            "it, how far it shrinks on held-out runs"
+        ),
+    )
+    diagnose.add_argument(
+        "runs", nargs="+", type=Path, metavar="RUN_DIR", help="run logs"
+    )
+    diagnose.add_argument(
+        "--out", type=Path, required=True, help="report directory to write"
+    )
+    diagnose.add_argument(
+        "--heldout",
+        type=int,
+        default=None,
+        metavar="K",
+        help="runs held out per fold (default: a fifth of the runs, >= 1)",
+    )
+    diagnose.add_argument(
+        "--effects",
+        default=None,
+        metavar="NAMES",
+        help="comma-separated catalogue effects to try (default: all)",
+    )
+    _add_parallel_options(diagnose)
+
     demo = commands.add_parser(
         "demo",
         help=(
@@ -718,6 +746,47 @@ def _run_experiment(args) -> int:
     return 0
 
 
+def _run_diagnose(args) -> int:
+    from drawing_drake.diagnosis.diagnose import diagnose
+    from drawing_drake.diagnosis.report import write_report
+    from drawing_drake.experiments.runner import check_parallel
+
+    check_parallel(args.jobs, args.scheduler)
+    effects = None
+    if args.effects is not None:
+        effects = [n.strip() for n in args.effects.split(",") if n.strip()]
+        if not effects:
+            raise InputError(
+                f"--effects {args.effects!r}: give one or more effect names, "
+                "comma-separated."
+            )
+    start = time.perf_counter()
+    diagnosis = diagnose(
+        args.runs,
+        heldout=args.heldout,
+        effects=effects,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        progress=not args.quiet,
+    )
+    write_report(diagnosis, args.out)
+    verdict = diagnosis.report["verdict"]
+    effect = verdict["effect"]
+    if isinstance(effect, list):
+        effect = " + ".join(effect)
+    shrink = verdict["shrink"]
+    print(
+        f"{len(diagnosis.runs)} runs, {diagnosis.heldout} held out per fold: "
+        f"{verdict['status']}"
+        + (f", {effect}" if effect else "")
+        + (f", held-out gap shrink {shrink:.0%}" if shrink is not None else "")
+    )
+    print(verdict["advice"])
+    print(f"took {time.perf_counter() - start:.1f} s")
+    print(f"wrote {Path(args.out) / 'report.json'} and report.html")
+    return 0
+
+
 def _run_simulate(args) -> int:
     from drawing_drake.experiments.station_run import run_on_station
     from drawing_drake.measurement.raster import error_metric
@@ -803,6 +872,8 @@ def main(argv=None) -> int:
             return _run_experiment(args)
         if args.command == "calibrate":
             return _run_calibrate(args)
+        if args.command == "diagnose":
+            return _run_diagnose(args)
         return _run_demo(args)
     except InputError as error:
         print(f"drawing-drake: error: {error}", file=sys.stderr)

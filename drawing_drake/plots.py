@@ -15,12 +15,17 @@ def new_figure(**kwargs):
     return plt.figure(**kwargs)
 
 
-def save_figure(figure, path) -> None:
-    """Write ``figure`` as PNG to ``path`` atomically, and close it."""
+def figure_png(figure) -> bytes:
+    """``figure`` as PNG bytes; the figure is closed."""
     import matplotlib.pyplot as plt
 
     buffer = io.BytesIO()
     figure.tight_layout()
     figure.savefig(buffer, format="png")
     plt.close(figure)
-    atomic_write_bytes(path, buffer.getvalue())
+    return buffer.getvalue()
+
+
+def save_figure(figure, path) -> None:
+    """Write ``figure`` as PNG to ``path`` atomically, and close it."""
+    atomic_write_bytes(path, figure_png(figure))

@@ -51,6 +51,7 @@ from drawing_drake.measurement.photograph import CameraConfig
 from drawing_drake.scenario import Scenario, Ur5eRtdeDriver, validate_scenario
 from drawing_drake.systems import Deposition, ToolWear
 from drawing_drake.systems.camera import CanvasCamera
+from drawing_drake.systems.deposition import SpreadAxes
 from drawing_drake.systems.paper_contact import PaperContact
 from drawing_drake.systems.sensors import (
     MeasuredTip,
@@ -297,8 +298,17 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
 
     # The world: the paper's push, wear and graphite.
     world = scenario.world
+    offset = world.effects.tip_offset
     contact = builder.AddNamedSystem(
-        "paper_contact", PaperContact(plant, tcp, X_WP, world)
+        "paper_contact",
+        PaperContact(
+            plant,
+            tcp,
+            X_WP,
+            world,
+            initial_depth=scenario.tool.d0
+            + (0.0 if offset is None else offset.offset),
+        ),
     )
     builder.Connect(
         plant.get_body_poses_output_port(), contact.GetInputPort("body_poses")
@@ -311,7 +321,6 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
         contact.GetOutputPort("applied_spatial_force"),
         plant.get_applied_spatial_force_input_port(),
     )
-    offset = world.effects.tip_offset
     world_wear = builder.AddNamedSystem(
         "world_tool_wear",
         ToolWear(
@@ -339,10 +348,24 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
         contact.GetOutputPort("contact_pose"),
         paper.GetInputPort("contact_pose"),
     )
-    builder.Connect(
-        world_wear.GetOutputPort("ellipse_axes"),
-        paper.GetInputPort("ellipse_axes"),
-    )
+    deposited_axes = world_wear.GetOutputPort("ellipse_axes")
+    if world.effects.graphite_spread is not None:
+        spread = builder.AddNamedSystem(
+            "graphite_spread",
+            SpreadAxes(world.effects.graphite_spread.per_newton),
+        )
+        builder.Connect(deposited_axes, spread.GetInputPort("ellipse_axes"))
+        builder.Connect(
+            contact.GetOutputPort("contact_force"),
+            spread.GetInputPort("contact_force"),
+        )
+        deposited_axes = spread.GetOutputPort("ellipse_axes")
+    if world.effects.tip_recession is not None:
+        builder.Connect(
+            world_wear.GetOutputPort("tip_depth"),
+            contact.GetInputPort("tip_depth"),
+        )
+    builder.Connect(deposited_axes, paper.GetInputPort("ellipse_axes"))
     builder.Connect(
         contact.GetOutputPort("in_contact"), paper.GetInputPort("in_contact")
     )
@@ -412,8 +435,7 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
                 strokes.GetInputPort("in_contact"),
             )
             builder.Connect(
-                world_wear.GetOutputPort("ellipse_axes"),
-                strokes.GetInputPort("ellipse_axes"),
+                deposited_axes, strokes.GetInputPort("ellipse_axes")
             )
     diagram = builder.Build()
     diagram.set_name("drawing_station")

@@ -102,11 +102,37 @@ class CameraBias:
 
 
 @dc.dataclass(kw_only=True)
+class GraphiteSpread:
+    """``graphite_spread``: graphite smears wider the harder it is pressed.
+
+    The deposited ellipse's axes each grow by ``per_newton`` F beyond the
+    contact geometry.
+    """
+
+    # Growth of each axis per newton of normal force (m/N), >= 0.
+    per_newton: float = 0.03e-3
+
+
+@dc.dataclass(kw_only=True)
+class TipRecession:
+    """The worn tip recedes: its contact face moves up the pencil as it
+    wears, so the same TCP height presses less as the stroke goes on.
+
+    Not in DESIGN.md's catalogue, on purpose: the withheld-effect benchmark
+    uses it as the effect the diagnosis must call unexplained.
+    """
+
+    # Recession per metre of wear depth d (dimensionless); 1 is geometric.
+    fraction: float = 1.0
+
+
+@dc.dataclass(kw_only=True)
 class WorldEffects:
     """The effects of DESIGN.md's table that live in the station.
 
     ``ellipse_projection`` needs no entry: the world always deposits the true
-    swept ellipse.
+    swept ellipse. ``tip_recession`` is a world-only effect outside the
+    catalogue (see ``TipRecession``).
     """
 
     surface_height: SurfaceHeight | None = None
@@ -115,6 +141,8 @@ class WorldEffects:
     tracking_lag: TrackingLag | None = None
     tip_offset: TipOffset | None = None
     camera_bias: CameraBias | None = None
+    graphite_spread: GraphiteSpread | None = None
+    tip_recession: TipRecession | None = None
 
 
 @dc.dataclass(kw_only=True)
@@ -321,6 +349,22 @@ def validate_world(world: WorldConfig) -> None:
             "effects.camera_bias.response_gamma",
             bias.response_gamma,
             "must be in [0.2, 5]",
+        )
+    spread = effects.graphite_spread
+    if spread is not None:
+        need(
+            0 <= spread.per_newton <= 1e-3,
+            "effects.graphite_spread.per_newton",
+            spread.per_newton,
+            "must be in [0, 1e-3] m/N",
+        )
+    recession = effects.tip_recession
+    if recession is not None:
+        need(
+            0 <= recession.fraction <= 2,
+            "effects.tip_recession.fraction",
+            recession.fraction,
+            "must be in [0, 2]",
         )
     offset = effects.tip_offset
     if offset is not None:

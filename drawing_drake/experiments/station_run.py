@@ -100,19 +100,70 @@ def run_on_station(
 ) -> StationRun:
     """Draw ``plan`` on the simulated station and return its run."""
     check_plan_meets_paper(plan)
-    trajectory = plan_to_joint_trajectory(plan, scenario)
     H = calibrate_camera(scenario)
+    drive = _drive(scenario, plan, reference, H, meshcat)
+    measured = measured_rows(scenario, plan, drive["pose"], drive["wrench"])
+    info = RunInfo(
+        source="sim",
+        tool=scenario.tool,
+        planning_model=scenario.planning_model,
+        dt=plan.dt,
+        iteration=iteration,
+        seed=scenario.seed,
+        notes=notes,
+    )
+    log = RunLog(
+        info=info,
+        reference=reference,
+        plan=plan,
+        measured=measured,
+        canvas=drive["image"],
+        H_paper_from_image=H,
+        widths={
+            "t": reference.t,
+            "x": reference.x,
+            "y": reference.y,
+            "width": drive["widths"],
+        },
+        truth=yaml_dump_typed(scenario.world),
+    )
+    return StationRun(
+        log=log,
+        true_force=drive["true_force"],
+        true_tip_state=drive["true_tip"],
+        true_tip_position=drive["true_position"],
+        estimated_tip_state=drive["estimated"],
+        wall_time=drive["wall_time"],
+        simulated_time=drive["simulated_time"],
+        draw_wall_time=drive["draw_wall_time"],
+    )
+
+
+def replay_pose(scenario: Scenario, plan: Plan) -> np.ndarray:
+    """(N, 3) the TCP in P (m) at each plan sample when the station follows
+    ``plan``'s commands; no photograph is taken."""
+    check_plan_meets_paper(plan)
+    drive = _drive(scenario, plan, None, None, None)
+    return measured_rows(scenario, plan, drive["pose"], drive["wrench"])
+
+
+def _drive(scenario, plan, reference, H, meshcat) -> dict:
+    """Simulate the station through ``plan``; with a ``reference`` and its
+    camera calibration ``H``, photograph and measure the widths too."""
+    trajectory = plan_to_joint_trajectory(plan, scenario)
     builder = DiagramBuilder()
     drawing_station = builder.AddNamedSystem(
         "station", station.MakeDrawingStation(scenario, meshcat)
     )
-    measurement = builder.AddNamedSystem(
-        "width_measurement", WidthMeasurement(reference, H)
-    )
-    builder.Connect(
-        drawing_station.GetOutputPort(station.CAMERA_RGB_IMAGE),
-        measurement.GetInputPort("rgb_image"),
-    )
+    measurement = None
+    if reference is not None:
+        measurement = builder.AddNamedSystem(
+            "width_measurement", WidthMeasurement(reference, H)
+        )
+        builder.Connect(
+            drawing_station.GetOutputPort(station.CAMERA_RGB_IMAGE),
+            measurement.GetInputPort("rgb_image"),
+        )
     source = builder.AddNamedSystem(
         "commands",
         TrajectorySource(
@@ -143,12 +194,14 @@ def run_on_station(
         return drawing_station.GetOutputPort(name).Eval(station_context).copy()
 
     count = len(plan)
-    pose = np.zeros((count, 6))
-    wrench = np.zeros((count, 6))
-    true_force = np.zeros(count)
-    true_tip = np.zeros((count, 3))
-    true_position = np.zeros((count, 3))
-    estimated = np.zeros((count, 3))
+    out = {
+        "pose": np.zeros((count, 6)),
+        "wrench": np.zeros((count, 6)),
+        "true_force": np.zeros(count),
+        "true_tip": np.zeros((count, 3)),
+        "true_position": np.zeros((count, 3)),
+        "estimated": np.zeros((count, 3)),
+    }
     epsilon = 1e-3 * trajectory.dt
     start = time.perf_counter()
     simulator.Initialize()
@@ -161,56 +214,25 @@ def run_on_station(
         if i == count - 1:
             draw_ended = time.perf_counter()
         if 0 <= i < count:
-            pose[i] = read(station.TCP_POSE_MEASURED)
-            wrench[i] = read(station.TCP_FORCE_MEASURED)
-            true_force[i] = read(station.WORLD_CONTACT_FORCE)[0]
-            true_tip[i] = read(station.WORLD_TIP_STATE)
-            true_position[i] = read(station.WORLD_TIP_POSITION)
-            estimated[i] = read(station.TIP_STATE_ESTIMATED)
+            out["pose"][i] = read(station.TCP_POSE_MEASURED)
+            out["wrench"][i] = read(station.TCP_FORCE_MEASURED)
+            out["true_force"][i] = read(station.WORLD_CONTACT_FORCE)[0]
+            out["true_tip"][i] = read(station.WORLD_TIP_STATE)
+            out["true_position"][i] = read(station.WORLD_TIP_POSITION)
+            out["estimated"][i] = read(station.TIP_STATE_ESTIMATED)
     end_time = float(trajectory.t[-1]) + scenario.simulation.deposition_period
     simulator.AdvanceTo(end_time)
-    wall_time = time.perf_counter() - start
-    measured = measured_rows(scenario, plan, pose, wrench)
-    image = drawing_station.GetOutputPort(station.CAMERA_RGB_IMAGE).Eval(
-        station_context
-    )
-    widths = measurement.GetOutputPort("widths").Eval(
-        measurement.GetMyContextFromRoot(context)
-    )
-    info = RunInfo(
-        source="sim",
-        tool=scenario.tool,
-        planning_model=scenario.planning_model,
-        dt=plan.dt,
-        iteration=iteration,
-        seed=scenario.seed,
-        notes=notes,
-    )
-    log = RunLog(
-        info=info,
-        reference=reference,
-        plan=plan,
-        measured=measured,
-        canvas=image,
-        H_paper_from_image=H,
-        widths={
-            "t": reference.t,
-            "x": reference.x,
-            "y": reference.y,
-            "width": widths,
-        },
-        truth=yaml_dump_typed(scenario.world),
-    )
-    return StationRun(
-        log=log,
-        true_force=true_force,
-        true_tip_state=true_tip,
-        true_tip_position=true_position,
-        estimated_tip_state=estimated,
-        wall_time=wall_time,
-        simulated_time=end_time,
-        draw_wall_time=draw_ended - draw_started,
-    )
+    out["wall_time"] = time.perf_counter() - start
+    out["simulated_time"] = end_time
+    out["draw_wall_time"] = draw_ended - draw_started
+    if measurement is not None:
+        out["image"] = drawing_station.GetOutputPort(
+            station.CAMERA_RGB_IMAGE
+        ).Eval(station_context)
+        out["widths"] = measurement.GetOutputPort("widths").Eval(
+            measurement.GetMyContextFromRoot(context)
+        )
+    return out
 
 
 def measured_rows(scenario: Scenario, plan: Plan, pose, wrench) -> dict:

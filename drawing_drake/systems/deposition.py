@@ -193,3 +193,38 @@ def _sweep(canvas: CoverageCanvas, start, end) -> None:
         beta = (1 - s) * start[4] + s * end[4]
         canvas.deposit_capsule(previous, point, alpha, beta, heading)
         previous = point
+
+
+class SpreadAxes(LeafSystem):
+    """The world's ``graphite_spread``: the deposited ellipse's axes grow
+    with the normal force.
+
+    .. pydrake_system::
+
+        name: SpreadAxes
+        input_ports:
+        - ellipse_axes
+        - contact_force
+        output_ports:
+        - ellipse_axes
+
+    - ellipse_axes (in): [alpha, beta], the contact geometry's axes (m).
+    - contact_force: normal force F (N).
+    - ellipse_axes (out): [alpha, beta] + ``per_newton`` max(F, 0) (m).
+    """
+
+    def __init__(self, per_newton: float):
+        super().__init__()
+        if not (math.isfinite(per_newton) and per_newton >= 0):
+            raise InputError(
+                f"graphite spread per_newton = {per_newton!r} m/N: must be "
+                ">= 0."
+            )
+        self._per_newton = per_newton
+        self._axes = self.DeclareVectorInputPort("ellipse_axes", 2)
+        self._force = self.DeclareVectorInputPort("contact_force", 1)
+        self.DeclareVectorOutputPort("ellipse_axes", 2, self._calc)
+
+    def _calc(self, context, output) -> None:
+        grow = self._per_newton * max(self._force.Eval(context)[0], 0.0)
+        output.SetFromVector(self._axes.Eval(context) + grow)

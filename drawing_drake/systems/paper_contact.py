@@ -47,18 +47,25 @@ class PaperContact(LeafSystem):
     surface (DESIGN.md's ``surface_height`` effect); the force is the
     world's law of it (``force_nonlinearity``) less ``contact_damping``
     times the tip's speed out of the paper, never negative, along P's z.
-    Wear does not shorten the pencil here: the TCP stays where the
-    sharpened tip was.
+    Wear does not shorten the pencil unless the world has the
+    ``tip_recession`` effect: then an input port ``tip_depth`` (m) appears,
+    and the penetration is less by ``fraction`` (d - ``initial_depth``).
 
     Args:
       plant: the MultibodyPlant (its body indices are read once).
       tcp_frame: the TCP frame, fixed on the pencil's body.
       X_WP: the paper frame in W.
       world: the world's truth and effects.
+      initial_depth: the tip's depth d when the TCP was set (m).
     """
 
     def __init__(
-        self, plant, tcp_frame, X_WP: RigidTransform, world: WorldConfig
+        self,
+        plant,
+        tcp_frame,
+        X_WP: RigidTransform,
+        world: WorldConfig,
+        initial_depth: float = 0.0,
     ):
         super().__init__()
         self._body_index = tcp_frame.body().index()
@@ -81,13 +88,20 @@ class PaperContact(LeafSystem):
             "body_spatial_velocities",
             plant.get_body_spatial_velocities_output_port().Allocate(),
         )
+        tickets = {self._poses_port.ticket(), self._velocities_port.ticket()}
+        recession = world.effects.tip_recession
+        self._recession = None if recession is None else recession.fraction
+        self._initial_depth = initial_depth
+        if self._recession is not None:
+            self._depth_port = self.DeclareVectorInputPort("tip_depth", 1)
+            tickets.add(self._depth_port.ticket())
         self._cache = self.DeclareCacheEntry(
             "contact",
             ValueProducer(
                 allocate=AbstractValue.Make(np.zeros(9)).Clone,
                 calc=self._calc_contact,
             ),
-            {self._poses_port.ticket(), self._velocities_port.ticket()},
+            tickets,
         )
         after = {self._cache.ticket()}
         self.DeclareAbstractOutputPort(
@@ -126,6 +140,9 @@ class PaperContact(LeafSystem):
         if self._surface is not None:
             surface = float(surface_height(p_PT[0], p_PT[1], self._surface))
         penetration = surface - p_PT[2]
+        if self._recession is not None:
+            worn = self._depth_port.Eval(context)[0] - self._initial_depth
+            penetration -= self._recession * worn
         force = 0.0
         if penetration > 0:
             V_WB = self._velocities_port.Eval(context)[self._body_index]

@@ -1,0 +1,1 @@
+"""The sim-to-real gap diagnosis (DESIGN.md's "The diagnosis")."""

@@ -1,0 +1,138 @@
+"""A plain-language paragraph a lab engineer can act on, from a report."""
+
+from drawing_drake.diagnosis import catalog
+
+
+def _mm(value: float) -> str:
+    return f"{value * 1e3:.3g} mm"
+
+
+def _um(value: float) -> str:
+    return f"{value * 1e6:.0f} um"
+
+
+def _gap_text(signal: str, value: float) -> str:
+    if signal == "force":
+        return f"{value:.3f} N"
+    if signal == "pose":
+        return _um(value)
+    return _um(value)
+
+
+def effect_sentence(effect: dict) -> str:
+    """What a fitted effect means and what to do about it."""
+    name, p = effect["name"], effect["params"]
+    if name == "surface_height":
+        heights = catalog.surface_extremes(p)
+        side = max(heights, key=lambda k: abs(heights[k]))
+        h = heights[side]
+        where = "higher" if h > 0 else "lower"
+        return (
+            f"The paper is not flat: it is {_mm(abs(h))} {where} at the "
+            f"{side} edge than at its centre (slope {p['slope'][0]:.2g}, "
+            f"{p['slope'][1]:.2g}; curvature {p['curvature']:.2g} 1/m). "
+            "Probe the surface map (`drawing-drake calibrate surface`) and "
+            "plan with it."
+        )
+    if name == "force_nonlinearity":
+        if p["law"] == "stiffening":
+            return (
+                "The force is not linear in penetration: it grows as depth "
+                f"to the power {p['exponent']:.2f}. Calibrate the force over "
+                "the depths the strokes use, or plan with a nonlinear map."
+            )
+        return (
+            f"The force levels off towards {p['max_force']:.2f} N as the "
+            "tip presses deeper (a saturating paper or holder). Keep the "
+            "strokes below it, or plan with a saturating map."
+        )
+    if name == "wear_law":
+        parts = []
+        if abs(p["force_exponent"] - 1.0) > 0.05:
+            parts.append(
+                f"wear grows as force to the power {p['force_exponent']:.2f}"
+            )
+        if abs(p["speed_coefficient"]) > 0.5:
+            parts.append(
+                f"{p['speed_coefficient']:.2g} s/m of extra wear per m/s"
+            )
+        detail = " and ".join(parts) or "the wear is not linear in force"
+        return (
+            f"The graphite does not wear as K_d F |dxy|: {detail}. Fit the "
+            "wear law on strokes at several forces and speeds "
+            "(`drawing-drake calibrate wear`)."
+        )
+    if name == "tracking_lag":
+        return (
+            f"The arm lags its commands by {p['latency'] * 1e3:.1f} ms more "
+            "than the simulated arm and follows them as a servo with "
+            f"{p['gain_scale']:.2f} of its stiffness. Check the servoJ "
+            "lookahead time and gain, the control rate and the network."
+        )
+    if name == "tip_offset":
+        deeper = "deeper" if p["offset"] > 0 else "shallower"
+        return (
+            f"The tip is sharpened {_mm(abs(p['offset']))} {deeper} than the "
+            "logs' d0 says. Measure the sharpened tip and set tool.d0, or "
+            "fit it (`drawing-drake calibrate wear --fit-d0`)."
+        )
+    if name == "camera_bias":
+        wider = "wide" if p["width_bias"] > 0 else "narrow"
+        return (
+            f"The camera reads every line {_um(abs(p['width_bias']))} too "
+            f"{wider}, wherever it is drawn. Check focus, exposure and the "
+            "threshold, and recalibrate the camera on the marker sheet."
+        )
+    if name == "graphite_spread":
+        return (
+            f"The line grows {_um(p['per_newton'])} wider per newton beyond "
+            "the contact geometry: the graphite smears under pressure. "
+            "Model the width as growing with force, or press lighter."
+        )
+    return f"{name}: {p}"
+
+
+def advice(report: dict) -> str:
+    """The report's plain-language paragraph."""
+    verdict = report["verdict"]
+    gaps = report["gap"]
+    if verdict["status"] == "within_noise":
+        floors = ", ".join(
+            f"{signal} {_gap_text(signal, g['gap'])} (floor "
+            f"{_gap_text(signal, g['floor'])})"
+            for signal, g in gaps.items()
+            if "floor" in g
+        )
+        return (
+            "The model predicts these runs within the noise floor: "
+            f"{floors}. Nothing to fix; the remaining differences are "
+            "measurement noise."
+        )
+    sentences = []
+    chosen = {e["name"]: e for e in report["effects"] if e["chosen"]}
+    for signal, detail in verdict["per_signal"].items():
+        size = _gap_text(signal, detail["heldout_gap_before"])
+        if detail["status"] == "explained":
+            names = " and ".join(detail["effects"])
+            sentences.append(
+                f"The {signal} gap ({size} systematic, at the "
+                f"{detail['stage']} stage) is explained by {names}: adding "
+                f"it shrinks the held-out gap by {detail['shrink']:.0%}."
+            )
+            sentences += [effect_sentence(chosen[n]) for n in detail["effects"]]
+        else:
+            ranked = [e for e in report["effects"] if e["signal"] == signal]
+            best = (
+                f"; the best candidate, {ranked[0]['name']}, shrinks it by "
+                f"only {ranked[0]['shrink']:.0%}"
+                if ranked
+                else ""
+            )
+            sentences.append(
+                f"The {signal} gap ({size} systematic, at the "
+                f"{detail['stage']} stage) is not explained by any "
+                f"catalogued effect{best}. Look for a cause outside the "
+                "catalogue: compare where it lies along the strokes (the "
+                "spans above) with what changes there."
+            )
+    return " ".join(sentences)

@@ -1,0 +1,276 @@
+"""The diagnosis's model of the chain, stage by stage, and DESIGN.md's
+effect catalogue as augmentations of it.
+
+The chain runs tracking -> force -> wear -> deposition -> measurement. Each
+stage predicts its measured signal from the *measured* signals upstream of
+it, so a gap shows at the stage that causes it and not downstream:
+
+- tracking (signal ``pose``): the measured tip from the commands, through
+  the nominal simulated arm (a replay of the commands on the station);
+- force (``force``): the measured force from the measured tip, by the force
+  map ``theta (z - z_surface) + theta0``;
+- width (``width``; wear, deposition and measurement together, since no
+  sensor sees the tip between them): the camera's width from the measured
+  force, path and psi, through the wear law, the swept contact ellipse and
+  a perfect camera.
+
+The nominal parameters (theta, theta0, K_d) are fitted; the tool's d0 is the
+one the log states. Each effect adds parameters to one stage, with the
+world's own functions (``drawing_drake.world``, ``drawing_drake.tool``) so
+the diagnosis and the simulated world share one model.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+
+from drawing_drake import tool, world
+
+#: The stages in causal order, the signal each predicts, its unit.
+STAGES = (
+    ("tracking", "pose", "m"),
+    ("force", "force", "N"),
+    ("width", "width", "m"),
+)
+SIGNAL_OF = {stage: signal for stage, signal, _ in STAGES}
+UNIT_OF = {signal: unit for _, signal, unit in STAGES}
+
+#: Where surface polynomials are centred: the middle of the A5 sheet in P.
+SURFACE_ORIGIN = (0.10, 0.075)
+
+
+@dc.dataclass(frozen=True)
+class Effect:
+    """One catalogued effect: which stage it changes and its parameters.
+
+    Attributes:
+      name: DESIGN.md's effect name.
+      stage: the stage whose prediction it changes.
+      params: parameter names, in the order of the fit vector.
+      start: the fit's starting values (the effect off).
+      lower, upper: bounds of each parameter.
+      scale: typical size of each parameter, for the solver.
+      variants: alternative laws the fit chooses between, or ().
+    """
+
+    name: str
+    stage: str
+    params: tuple
+    start: tuple
+    lower: tuple
+    upper: tuple
+    scale: tuple
+    variants: tuple = ()
+
+    @property
+    def complexity(self) -> int:
+        return len(self.params) + (1 if self.variants else 0)
+
+
+CATALOG = (
+    Effect(
+        "tracking_lag",
+        "tracking",
+        ("latency", "gain_scale"),
+        (0.0, 1.0),
+        (0.0, 0.05),
+        (0.5, 1.0),
+        (1e-3, 0.1),
+    ),
+    Effect(
+        "surface_height",
+        "force",
+        ("slope_x", "slope_y", "curvature"),
+        (0.0, 0.0, 0.0),
+        (-0.2, -0.2, -10.0),
+        (0.2, 0.2, 10.0),
+        (1e-3, 1e-3, 0.1),
+    ),
+    Effect(
+        "force_nonlinearity",
+        "force",
+        ("shape",),
+        (1.0,),
+        (0.3,),
+        (4.0,),
+        (0.1,),
+        variants=("stiffening", "saturating"),
+    ),
+    Effect(
+        "wear_law",
+        "width",
+        ("force_exponent", "speed_coefficient"),
+        (1.0, 0.0),
+        (0.2, -20.0),
+        (4.0, 200.0),
+        (0.1, 1.0),
+    ),
+    Effect(
+        "tip_offset",
+        "width",
+        ("offset",),
+        (0.0,),
+        (-1.0e-3,),
+        (1.0e-3,),
+        (1e-5,),
+    ),
+    Effect(
+        "camera_bias",
+        "width",
+        ("width_bias",),
+        (0.0,),
+        (-0.5e-3,),
+        (0.5e-3,),
+        (1e-5,),
+    ),
+    Effect(
+        "graphite_spread",
+        "width",
+        ("per_newton",),
+        (0.0,),
+        (0.0,),
+        (1.0e-3,),
+        (1e-5,),
+    ),
+)
+BY_NAME = {effect.name: effect for effect in CATALOG}
+#: In the catalogue but acting on the planning model only: the world always
+#: deposits the swept ellipse, so it is reported as the planning model's gap.
+PLANNING_MODEL_EFFECTS = ("ellipse_projection",)
+
+
+# --- Stage predictions ------------------------------------------------------
+
+
+def predict_pose(run, replay, latency=0.0, gain_scale=1.0) -> np.ndarray:
+    """(N, 3) predicted tip in P (m): the commands ``latency`` (s) late,
+    followed with the nominal arm's deviation (``replay`` - commands)
+    scaled by 1 / ``gain_scale``, as a softer servo deviates more."""
+    t = run.t
+    late = t - latency
+    commanded = np.column_stack(
+        [np.interp(late, t, run.commanded[:, i]) for i in range(3)]
+    )
+    replayed = np.column_stack(
+        [np.interp(late, t, replay[:, i]) for i in range(3)]
+    )
+    return commanded + (replayed - commanded) / gain_scale
+
+
+def surface_of(slope_x=0.0, slope_y=0.0, curvature=0.0) -> world.SurfaceHeight:
+    """The world's ``surface_height`` with these parameters."""
+    return world.SurfaceHeight(
+        slope=[slope_x, slope_y],
+        origin=list(SURFACE_ORIGIN),
+        curvature=curvature,
+    )
+
+
+def nonlinearity_of(variant, shape, theta, reference_depth):
+    """The world's force law for ``variant``: stiffening with exponent
+    ``shape``, or saturating at ``shape`` times the linear law's force at
+    ``reference_depth``."""
+    if variant == "stiffening":
+        return world.Stiffening(exponent=shape, reference_depth=reference_depth)
+    return world.Saturating(max_force=-theta * reference_depth * shape)
+
+
+def predict_force(
+    run, theta, theta0, *, surface=None, nonlinearity=None
+) -> np.ndarray:
+    """Predicted normal force (N) at the measured tip, by the world's law."""
+    x, y, z = run.measured.T
+    penetration = world.surface_height(x, y, surface) - z
+    return world.normal_force(penetration, theta, theta0, nonlinearity)
+
+
+def wear_increments(run, *, force_exponent=1.0, speed_coefficient=0.0):
+    """Depth gained per unit K_d over each sample step (m N): the world's
+    wear law at the measured force and path."""
+    step = np.linalg.norm(np.diff(run.measured[:, :2], axis=0), axis=1)
+    force = np.maximum(run.force[:-1], 0.0)
+    speed = step / run.dt
+    # A negative speed coefficient (wear easing with speed) is allowed in
+    # the fit; the law's own range check does not know it.
+    per_speed = 1.0 + speed_coefficient * speed
+    increment = tool.wear_step(
+        0.0, force, step, 1.0, force_exponent=force_exponent
+    )
+    return np.concatenate([[0.0], np.cumsum(increment * per_speed)])
+
+
+def predict_width(
+    run,
+    K_d,
+    *,
+    offset=0.0,
+    force_exponent=1.0,
+    speed_coefficient=0.0,
+    width_bias=0.0,
+    per_newton=0.0,
+    law="swept",
+) -> np.ndarray:
+    """Predicted camera width (m) at each sample.
+
+    d = d0 + ``offset`` + K_d times the wear so far; the contact ellipse's
+    axes grown by ``per_newton`` F; its extent across the path (``law``
+    "swept", the world's) or the paper's max() law ("paper"); plus the
+    camera's ``width_bias``.
+    """
+    d = (
+        run.tool.d0
+        + offset
+        + K_d
+        * wear_increments(
+            run,
+            force_exponent=force_exponent,
+            speed_coefficient=speed_coefficient,
+        )
+    )
+    d = np.maximum(d, 1e-6)
+    alpha, beta = tool.ellipse_axes(d, run.tool.m, run.tool.gamma)
+    grow = per_newton * np.maximum(run.force, 0.0)
+    psi = tool.fold_psi(run.psi) if run.tool.gamma != 0 else 0.0 * run.psi
+    if law == "paper":
+        width = tool.deposition_width(alpha + grow, beta + grow, psi)
+    else:
+        width = tool.swept_width(alpha + grow, beta + grow, psi)
+    return width + width_bias
+
+
+def effect_world_params(effect: Effect, values, variant, nominal) -> dict:
+    """The fitted parameters as a report shows them: the world's fields
+    where the effect is one of the world's (SI)."""
+    p = dict(zip(effect.params, (float(v) for v in values), strict=True))
+    if effect.name == "force_nonlinearity":
+        theta = nominal["theta"]
+        depth = nominal["reference_depth"]
+        if variant == "stiffening":
+            return {
+                "law": "stiffening",
+                "exponent": p["shape"],
+                "reference_depth": depth,
+            }
+        return {"law": "saturating", "max_force": -theta * depth * p["shape"]}
+    if effect.name == "surface_height":
+        return {
+            "slope": [p["slope_x"], p["slope_y"]],
+            "origin": list(SURFACE_ORIGIN),
+            "curvature": p["curvature"],
+        }
+    return p
+
+
+def surface_extremes(params, extent=(0.0, 0.0, 0.2, 0.15)):
+    """Height (m) of a fitted surface at the sheet's four edge midpoints."""
+    surface = surface_of(
+        params["slope"][0], params["slope"][1], params["curvature"]
+    )
+    x0, y0, x1, y1 = extent
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    points = {"right": (x1, cy), "left": (x0, cy), "top": (cx, y1)}
+    points["bottom"] = (cx, y0)
+    return {
+        name: float(world.surface_height(x, y, surface))
+        for name, (x, y) in points.items()
+    }

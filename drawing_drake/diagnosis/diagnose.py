@@ -1,0 +1,427 @@
+"""The diagnosis: where the gap lies, which effect causes it, how far it
+shrinks, on runs held out from every fit.
+
+1. Each run's commands are replayed through the nominal simulated world
+   (the station with no effects, its force map and wear fitted on all runs:
+   the arm's response barely depends on them).
+2. Each stage (``catalog.STAGES``) is fitted nominally on the training runs
+   of every fold and its residual taken on the held-out runs: the held-out
+   gap per signal, against the noise floor (``gap``).
+3. For every stage with a significant gap, every catalogued effect of that
+   stage is added and fitted the same way; effects are ranked by held-out
+   gap shrink less a complexity penalty. Effects are taken greedily while
+   each removes at least half of what is left; the first must remove
+   ``EXPLAINED_SHRINK`` of the gap, or the stage's gap is unexplained.
+4. Intervals come from resampling the held-out runs.
+"""
+
+import copy
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from drawing_drake.diagnosis import catalog, fitting, gap
+from drawing_drake.diagnosis.runs import load_runs
+from drawing_drake.errors import InputError
+
+FORMAT = "drawing-drake-diagnosis/1"
+#: The shrink the best effect must reach for a gap to count as explained.
+EXPLAINED_SHRINK = 0.7
+#: A further effect must cut what is left by this fraction.
+FURTHER_SHRINK = 0.5
+#: Shrink given up per parameter beyond the first, in the ranking.
+COMPLEXITY_PENALTY = 0.02
+
+
+def check_effect_names(names) -> list[str]:
+    """The catalogued effects to try: ``names`` checked, or all."""
+    if names is None:
+        return [e.name for e in catalog.CATALOG]
+    valid = [e.name for e in catalog.CATALOG]
+    known = valid + list(catalog.PLANNING_MODEL_EFFECTS)
+    for name in names:
+        if name not in known:
+            raise InputError(
+                f"--effects {name!r}: not a catalogued effect; the catalogue "
+                f"has {known}."
+            )
+    return [name for name in names if name in valid]
+
+
+def default_heldout(count: int) -> int:
+    """Runs held out per fold when not given: about a fifth."""
+    return max(1, count // 5)
+
+
+def diagnose(
+    directories,
+    *,
+    heldout: int | None = None,
+    effects=None,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> "Diagnosis":
+    """Diagnose the run directories; returns the report and what its plots
+    need. See the module docstring."""
+    directories = list(directories)
+    if heldout is None:
+        heldout = default_heldout(len(directories))
+    names = check_effect_names(effects)
+    runs = load_runs(directories, heldout=heldout)
+    replays = _replay(runs, jobs=jobs, scheduler=scheduler, progress=progress)
+    folds = _folds(len(runs), heldout)
+    floors = gap.floors(runs)
+    stages = {}
+    for stage, signal, unit in catalog.STAGES:
+        candidates = [n for n in names if catalog.BY_NAME[n].stage == stage]
+        stages[stage] = _diagnose_stage(
+            stage,
+            signal,
+            unit,
+            candidates,
+            (runs, replays, folds),
+            floors[signal],
+        )
+    return Diagnosis(
+        runs=runs,
+        replays=replays,
+        stages=stages,
+        heldout=heldout,
+        folds=folds,
+        report=_report(runs, replays, stages, heldout, folds),
+    )
+
+
+@dc.dataclass
+class Diagnosis:
+    """A diagnosis: ``report`` is report.json's content; the rest feeds the
+    plots."""
+
+    runs: list
+    replays: list
+    stages: dict
+    heldout: int
+    folds: list
+    report: dict
+
+
+# --- Replays ----------------------------------------------------------------
+
+
+def _replay_job(job):
+    from drawing_drake.experiments.station_run import replay_pose
+    from drawing_drake.scenario import LoadScenario
+
+    scenario_yaml, plan = job
+    measured = replay_pose(LoadScenario(scenario_text=scenario_yaml), plan)
+    return np.column_stack([measured["x"], measured["y"], measured["z"]])
+
+
+def nominal_scenario(run, theta: float, theta0: float, K_d: float):
+    """The nominal simulated world for ``run``'s tool: no effects, no
+    sensor noise, the fitted force map and wear."""
+    from drawing_drake.scenario import Scenario
+
+    scenario = Scenario()
+    scenario.tool = copy.deepcopy(run.tool)
+    scenario.world.theta = theta
+    scenario.world.theta0 = theta0
+    scenario.world.K_d = K_d
+    scenario.world.force_sensor.force_noise = 0.0
+    scenario.world.force_sensor.torque_noise = 0.0
+    return scenario
+
+
+def _replay(runs, **parallel) -> list[np.ndarray]:
+    from drawing_drake.experiments.runner import run_all
+    from drawing_drake.scenario import dump_scenario
+
+    force = fitting.fit_stage("force", [], runs).values
+    wear = fitting.fit_stage("width", [], runs).values
+    work = [
+        (
+            dump_scenario(
+                nominal_scenario(
+                    run, force["theta"], force["theta0"], wear["K_d"]
+                )
+            ),
+            run.plan,
+        )
+        for run in runs
+    ]
+    return run_all(_replay_job, work, description="replays", **parallel)
+
+
+# --- Cross-validation -------------------------------------------------------
+
+
+def _folds(count: int, heldout: int) -> list[list[int]]:
+    """Held-out run indices per fold: interleaved, each run held out once."""
+    n = max(2, math.ceil(count / heldout))
+    return [list(range(i, count, n)) for i in range(n) if i < count]
+
+
+@dc.dataclass
+class CrossValidation:
+    """Held-out residuals of one stage model.
+
+    Attributes:
+      effects: the effects added (empty: nominal).
+      stats: ResidualStats per run, each from the fold holding it out.
+      residuals: the held-out residual per run.
+      fits: the fit per fold.
+      full: the fit on all runs (for the reported parameters).
+    """
+
+    effects: tuple
+    stats: list
+    residuals: list
+    fits: list
+    full: fitting.StageFit
+
+    def pooled(self) -> dict:
+        return gap.pooled(self.stats)
+
+
+def cross_validate(stage, effects, runs, replays, folds) -> CrossValidation:
+    stats = [None] * len(runs)
+    residuals = [None] * len(runs)
+    fits = []
+    for fold in folds:
+        train = [k for k in range(len(runs)) if k not in fold]
+        fit = fitting.fit_stage(
+            stage,
+            effects,
+            [runs[k] for k in train],
+            [replays[k] for k in train],
+        )
+        fits.append(fit)
+        for k in fold:
+            r = fitting.residual(fit, runs[k], replays[k])
+            residuals[k] = r
+            stats[k] = gap.summarise(r)
+    full = fitting.fit_stage(stage, effects, runs, replays)
+    return CrossValidation(tuple(effects), stats, residuals, fits, full)
+
+
+def _diagnose_stage(stage, signal, unit, candidates, data, floor):
+    runs, replays, folds = data
+    nominal = cross_validate(stage, [], runs, replays, folds)
+    before = nominal.pooled()
+    significant = before["gap"] > floor
+    result = {
+        "stage": stage,
+        "signal": signal,
+        "unit": unit,
+        "nominal": nominal,
+        "before": before,
+        "floor": floor,
+        "significant": bool(significant),
+        "gap_interval": gap.bootstrap_gap(nominal.stats),
+        "ranking": [],
+        "chosen": [],
+        "final": nominal,
+        "status": "within_noise",
+    }
+    if not significant or not candidates:
+        if significant:
+            result["status"] = "unexplained"
+        return result
+    ranking = []
+    for name in candidates:
+        cv = cross_validate(stage, [name], runs, replays, folds)
+        after = cv.pooled()
+        value = gap.shrink(before["gap"], after["gap"])
+        effect = catalog.BY_NAME[name]
+        ranking.append(
+            {
+                "name": name,
+                "cv": cv,
+                "after": after,
+                "shrink": value,
+                "score": value - COMPLEXITY_PENALTY * (effect.complexity - 1),
+            }
+        )
+    ranking.sort(key=lambda e: -e["score"])
+    result["ranking"] = ranking
+    best = ranking[0]
+    if best["shrink"] < EXPLAINED_SHRINK:
+        result["status"] = "unexplained"
+        return result
+    chosen, final = [best["name"]], best["cv"]
+    while final.pooled()["gap"] > floor:
+        left = final.pooled()["gap"]
+        trials = []
+        for entry in ranking:
+            if entry["name"] in chosen:
+                continue
+            cv = cross_validate(
+                stage, chosen + [entry["name"]], runs, replays, folds
+            )
+            trials.append((cv.pooled()["gap"], entry["name"], cv))
+        if not trials:
+            break
+        value, name, cv = min(trials, key=lambda t: t[0])
+        if value > (1.0 - FURTHER_SHRINK) * left:
+            break
+        chosen.append(name)
+        final = cv
+    result["chosen"] = chosen
+    result["final"] = final
+    result["status"] = "explained"
+    return result
+
+
+# --- The report -------------------------------------------------------------
+
+
+def _report(runs, replays, stages, heldout, folds) -> dict:
+    from drawing_drake.diagnosis.advice import advice
+
+    gaps = {}
+    where_stages = []
+    spans = []
+    for stage, signal, _ in catalog.STAGES:
+        s = stages[stage]
+        gaps[signal] = {
+            "stage": stage,
+            "unit": s["unit"],
+            "rms": s["before"]["rms"],
+            "noise": s["before"]["noise"],
+            "gap": s["before"]["gap"],
+            "gap_interval": s["gap_interval"],
+            "floor": s["floor"],
+            "significant": s["significant"],
+        }
+        where_stages.append(
+            {"stage": stage, "signal": signal, "significant": s["significant"]}
+        )
+        if s["significant"]:
+            for run, r, st in zip(
+                runs, s["nominal"].residuals, s["nominal"].stats, strict=True
+            ):
+                spans += gap.spans(
+                    run, r, signal, math.sqrt(st.noise_variance), s["floor"]
+                )
+    spans.sort(key=lambda x: -x["peak_over_floor"])
+    gaps["planning_model"] = _planning_model_gap(runs, stages)
+    first = next((w["stage"] for w in where_stages if w["significant"]), None)
+    effects = []
+    for stage, _, _ in catalog.STAGES:
+        s = stages[stage]
+        for entry in s["ranking"]:
+            effect = catalog.BY_NAME[entry["name"]]
+            effects.append(
+                {
+                    "name": entry["name"],
+                    "stage": stage,
+                    "signal": s["signal"],
+                    "params": entry["cv"].full.effect_params(effect),
+                    "heldout_gap_before": s["before"]["gap"],
+                    "heldout_gap_after": entry["after"]["gap"],
+                    "shrink": entry["shrink"],
+                    "shrink_interval": gap.bootstrap_shrink(
+                        s["nominal"].stats, entry["cv"].stats
+                    ),
+                    "complexity": effect.complexity,
+                    "score": entry["score"],
+                    "chosen": entry["name"] in s["chosen"],
+                }
+            )
+    effects.sort(key=lambda e: (not e["chosen"], -e["score"]))
+    verdict = _verdict(stages)
+    report = {
+        "format": FORMAT,
+        "runs": [
+            {
+                "name": run.name,
+                "path": str(run.path),
+                "source": run.source,
+                "gamma_deg": math.degrees(run.tool.gamma),
+                "d0": run.tool.d0,
+                "samples": len(run.t),
+            }
+            for run in runs
+        ],
+        "heldout": heldout,
+        "folds": len(folds),
+        "nominal": {
+            **stages["force"]["nominal"].full.nominal(),
+            **stages["width"]["nominal"].full.nominal(),
+        },
+        "gap": gaps,
+        "where": {"stages": where_stages, "first": first, "spans": spans[:12]},
+        "effects": effects,
+        "verdict": verdict,
+    }
+    report["verdict"]["advice"] = advice(report)
+    return report
+
+
+def _verdict(stages) -> dict:
+    significant = [s for s in stages.values() if s["significant"]]
+    if not significant:
+        return {
+            "status": "within_noise",
+            "effect": None,
+            "shrink": None,
+            "shrink_interval": None,
+            "per_signal": {},
+        }
+    per_signal = {}
+    names = []
+    weights_before = weights_after = 0.0
+    for s in significant:
+        after = s["final"].pooled()["gap"]
+        per_signal[s["signal"]] = {
+            "stage": s["stage"],
+            "status": s["status"],
+            "effects": list(s["chosen"]),
+            "heldout_gap_before": s["before"]["gap"],
+            "heldout_gap_after": after,
+            "shrink": gap.shrink(s["before"]["gap"], after),
+            "shrink_interval": gap.bootstrap_shrink(
+                s["nominal"].stats, s["final"].stats
+            ),
+        }
+        names += s["chosen"]
+        weights_before += (s["before"]["gap"] / s["floor"]) ** 2
+        weights_after += (after / s["floor"]) ** 2
+    unexplained = any(s["status"] == "unexplained" for s in significant)
+    effect = None
+    if names:
+        effect = names[0] if len(names) == 1 else names
+    total = gap.shrink(math.sqrt(weights_before), math.sqrt(weights_after))
+    intervals = [p["shrink_interval"] for p in per_signal.values()]
+    return {
+        "status": "unexplained" if unexplained else "explained",
+        "effect": None if unexplained and not names else effect,
+        "shrink": total,
+        "shrink_interval": [
+            min(i[0] for i in intervals),
+            max(i[1] for i in intervals),
+        ],
+        "per_signal": per_signal,
+    }
+
+
+def _planning_model_gap(runs, stages) -> dict:
+    """The paper's max() width law against the world's swept ellipse, at
+    the nominal wear fitted on all runs (DESIGN.md's
+    ``ellipse_projection``)."""
+    K_d = stages["width"]["nominal"].full.values["K_d"]
+    law_vs_world, law_vs_measured = [], []
+    for run in runs:
+        swept = catalog.predict_width(run, K_d)
+        paper = catalog.predict_width(run, K_d, law="paper")
+        law_vs_world.append(gap.summarise(paper - swept))
+        law_vs_measured.append(gap.summarise(run.width - paper))
+    return {
+        "effect": "ellipse_projection",
+        "width_law": "max(alpha cos psi, beta sin psi)",
+        "rms_against_world": gap.pooled(law_vs_world)["rms"],
+        "rms_against_measured": gap.pooled(law_vs_measured)["rms"],
+        "unit": "m",
+    }

@@ -1,0 +1,181 @@
+"""How big a gap is, against what noise, and where along the stroke.
+
+A residual (measured - predicted) is noise plus a systematic part. The
+noise variance is estimated from the data: half the variance of successive
+differences (robustly, by their median absolute deviation), which a smooth
+systematic gap barely touches. The *gap* of a signal is the systematic RMS,
+``sqrt(max(mean r^2 - noise^2, 0))``. It is significant when it exceeds the
+signal's floor: the smallest systematic error a lab can resolve and act on
+(``FLOOR``), which is an instrument property, not a tuning knob:
+
+- pose: 30 um, a UR5e's rated pose repeatability (ISO 9283, +-0.03 mm);
+- force: 0.02 N, the resolution of a wrist force/torque sensor under
+  averaging;
+- width: a tenth of the camera's pixel on the paper (from the runs'
+  ``camera.yaml`` and image size; 7.9 um for the simulated 4K camera), the
+  resolution of sub-pixel edge measurement.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+#: The smallest systematic gap worth reporting, per signal (SI); the
+#: width's is ``WIDTH_FLOOR_PIXELS`` of the camera's pixel.
+FLOOR = {"pose": 30e-6, "force": 0.02}
+WIDTH_FLOOR_PIXELS = 0.1
+
+
+def floors(runs) -> dict:
+    """FLOOR with the width's for these runs' cameras (the median pixel)."""
+    pixel = float(np.median([run.pixel_size for run in runs]))
+    return {**FLOOR, "width": WIDTH_FLOOR_PIXELS * pixel}
+
+
+#: Samples in the moving average that finds where a gap lies (0.2 s at
+#: the paper's 8 ms).
+WINDOW = 25
+
+
+@dc.dataclass
+class ResidualStats:
+    """One run's residual, summarised for pooling and resampling.
+
+    Attributes:
+      sum_squares: sum over samples of |r|^2.
+      count: samples with a residual.
+      noise_variance: per-sample noise variance (summed over components).
+    """
+
+    sum_squares: float
+    count: int
+    noise_variance: float
+
+
+def summarise(residual) -> ResidualStats:
+    """ResidualStats of one run's residual, (N,) or (N, k), NaN skipped."""
+    r = np.asarray(residual, float)
+    if r.ndim == 1:
+        r = r[:, None]
+    valid = np.all(np.isfinite(r), axis=1)
+    noise = 0.0
+    for column in r[valid].T:
+        if len(column) > 3:
+            steps = np.diff(column)
+            mad = np.median(np.abs(steps - np.median(steps)))
+            noise += (1.4826 * mad) ** 2 / 2.0
+    return ResidualStats(
+        float(np.sum(r[valid] ** 2)), int(valid.sum()), float(noise)
+    )
+
+
+def pooled(stats: list[ResidualStats]) -> dict:
+    """RMS, noise and gap (systematic RMS) over several runs' residuals."""
+    count = sum(s.count for s in stats)
+    if count == 0:
+        return {"rms": math.nan, "noise": math.nan, "gap": math.nan}
+    mean_square = sum(s.sum_squares for s in stats) / count
+    noise = sum(s.noise_variance * s.count for s in stats) / count
+    return {
+        "rms": math.sqrt(mean_square),
+        "noise": math.sqrt(noise),
+        "gap": math.sqrt(max(mean_square - noise, 0.0)),
+    }
+
+
+def shrink(before: float, after: float) -> float:
+    """Fraction of the gap an effect removes (1: all; < 0: it grew)."""
+    if not before > 0:
+        return 0.0
+    return 1.0 - after / before
+
+
+def bootstrap_shrink(before, after, *, samples=400, seed=0):
+    """95 % interval of the shrink by resampling runs (lists of
+    ResidualStats for the same runs before and after)."""
+    rng = np.random.default_rng(seed)
+    n = len(before)
+    values = []
+    for _ in range(samples):
+        pick = rng.integers(0, n, n)
+        b = pooled([before[i] for i in pick])["gap"]
+        a = pooled([after[i] for i in pick])["gap"]
+        values.append(shrink(b, a))
+    low, high = np.percentile(values, [2.5, 97.5])
+    return [float(low), float(high)]
+
+
+def bootstrap_gap(stats, *, samples=400, seed=0):
+    """95 % interval of the pooled gap by resampling runs."""
+    rng = np.random.default_rng(seed)
+    n = len(stats)
+    values = [
+        pooled([stats[i] for i in rng.integers(0, n, n)])["gap"]
+        for _ in range(samples)
+    ]
+    low, high = np.percentile(values, [2.5, 97.5])
+    return [float(low), float(high)]
+
+
+def spans(run, residual, signal, noise, floor, limit=3) -> list[dict]:
+    """Where along ``run`` the smoothed residual exceeds the floor by more
+    than its own noise: time span, paper position, peak and mean."""
+    r = np.asarray(residual, float)
+    vector = r.ndim == 2
+    smoothed = _moving_average(r, WINDOW)
+    size = np.linalg.norm(smoothed, axis=1) if vector else np.abs(smoothed)
+    threshold = floor + 3.0 * noise / math.sqrt(WINDOW)
+    above = np.nan_to_num(size, nan=0.0) > threshold
+    found = []
+    start = None
+    for k, flag in enumerate(np.append(above, False)):
+        if flag and start is None:
+            start = k
+        elif not flag and start is not None:
+            if k - start >= WINDOW // 2:
+                found.append((start, k - 1))
+            start = None
+    result = []
+    for first, last in found:
+        part = slice(first, last + 1)
+        peak = int(first + np.nanargmax(size[part]))
+        value = float(size[peak]) if vector else float(smoothed[peak])
+        result.append(
+            {
+                "run": run.name,
+                "signal": signal,
+                "t_start": float(run.t[first]),
+                "t_end": float(run.t[last]),
+                "from_xy": [float(v) for v in run.measured[first, :2]],
+                "to_xy": [float(v) for v in run.measured[last, :2]],
+                "peak": value,
+                "peak_xy": [float(v) for v in run.measured[peak, :2]],
+                "peak_over_floor": abs(value) / floor,
+                "mean": float(np.nanmean(size[part]))
+                if vector
+                else float(np.nanmean(smoothed[part])),
+            }
+        )
+    result.sort(
+        key=lambda s: -s["peak_over_floor"] * (s["t_end"] - s["t_start"])
+    )
+    return result[:limit]
+
+
+def _moving_average(r, window):
+    """Centred moving average over ``window`` samples, NaN-aware."""
+    values = np.where(np.isfinite(r), r, 0.0)
+    weights = np.isfinite(r).astype(float)
+    kernel = np.ones(window)
+
+    def smooth(column):
+        return np.convolve(column, kernel, mode="same")
+
+    if r.ndim == 1:
+        total, n = smooth(values), smooth(weights)
+    else:
+        total = np.column_stack([smooth(c) for c in values.T])
+        n = np.column_stack([smooth(c) for c in weights.T])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n >= window / 2, total / np.maximum(n, 1), np.nan)

@@ -1,0 +1,269 @@
+"""The diagnosis: fits recover what made the data, the noise floor, the
+verdicts on station runs with withheld effects, and malformed input."""
+
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+from drawing_drake import world
+from drawing_drake.cli import main
+from drawing_drake.config import ToolConfig
+from drawing_drake.diagnosis import catalog, fitting, gap
+from drawing_drake.diagnosis.diagnose import check_effect_names, diagnose
+from drawing_drake.diagnosis.runs import DiagnosisRun, load_runs
+from drawing_drake.errors import InputError
+from drawing_drake.experiments.withheld import make_run_set
+from drawing_drake.planning.plan import plan_from_states
+
+# --- Synthetic runs: each effect's fit against the values that made it ----
+
+DT = 0.008
+
+
+def _synthetic_run(k, *, gamma, force=2.0, speed=0.025):
+    """A line across the sheet pressing at about ``force`` (N)."""
+    count = 400
+    t = np.arange(count) * DT
+    heading = 0.4 + 1.3 * k
+    x = 0.05 + 0.02 * k % 0.08 + speed * t * math.cos(heading)
+    y = 0.03 + 0.015 * k + speed * t * math.sin(heading)
+    depth = force / 2000.0 * (1 + 0.3 * np.sin(2 * math.pi * t / 1.7 + k))
+    z = -depth
+    zero = np.zeros(count)
+    plan = plan_from_states(t, x, y, z, zero + 0.3 * k, zero, zero, zero)
+    return DiagnosisRun(
+        name=f"run_{k}",
+        path=None,
+        source="external",
+        tool=ToolConfig(gamma=gamma),
+        plan=plan,
+        t=t,
+        commanded=np.column_stack([x, y, z]),
+        measured=np.column_stack([x, y, z]),
+        psi=zero + 0.3 * k,
+        force=zero,
+        width=zero,
+        pixel_size=7.9e-5,
+    )
+
+
+def _runs_with(force_law=None, surface=None, width_kwargs=None, seed=0):
+    rng = np.random.default_rng(seed)
+    runs = []
+    for k in range(6):
+        run = _synthetic_run(k, gamma=math.radians(50 if k % 3 else 0))
+        x, y, z = run.measured.T
+        penetration = world.surface_height(x, y, surface) - z
+        run.force = world.normal_force(
+            penetration, -2000.0, 0.0, force_law
+        ) + 0.03 * rng.standard_normal(len(z))
+        run.width = catalog.predict_width(
+            run, 1.0e-3, **(width_kwargs or {})
+        ) + 2e-6 * rng.standard_normal(len(z))
+        runs.append(run)
+    return runs
+
+
+def test_surface_height_fit_recovers_the_tilt_and_warp():
+    surface = catalog.surface_of(0.003, -0.002, 0.05)
+    runs = _runs_with(surface=surface)
+    fit = fitting.fit_stage("force", ["surface_height"], runs)
+    params = fit.effect_params(catalog.BY_NAME["surface_height"])
+    assert params["slope"] == pytest.approx([0.003, -0.002], abs=1e-4)
+    assert params["curvature"] == pytest.approx(0.05, abs=0.02)
+    assert fit.values["theta"] == pytest.approx(-2000.0, rel=0.02)
+
+
+@pytest.mark.parametrize(
+    "law, key, value, tolerance",
+    [
+        (world.Stiffening(exponent=1.4), "exponent", 1.4, 0.05),
+        (world.Saturating(max_force=2.5), "max_force", 2.5, 0.1),
+    ],
+)
+def test_force_nonlinearity_fit_recovers_its_law(law, key, value, tolerance):
+    runs = _runs_with(force_law=law)
+    fit = fitting.fit_stage("force", ["force_nonlinearity"], runs)
+    params = fit.effect_params(catalog.BY_NAME["force_nonlinearity"])
+    assert params["law"] == type(law).__name__.lower()
+    assert params[key] == pytest.approx(value, abs=tolerance)
+
+
+@pytest.mark.parametrize(
+    "name, kwargs, tolerance",
+    [
+        ("tip_offset", {"offset": 0.1e-3}, {"offset": 3e-6}),
+        ("camera_bias", {"width_bias": 30e-6}, {"width_bias": 2e-6}),
+        ("graphite_spread", {"per_newton": 30e-6}, {"per_newton": 3e-6}),
+        ("wear_law", {"force_exponent": 1.5}, {"force_exponent": 0.1}),
+    ],
+)
+def test_width_effect_fits_recover_their_parameters(name, kwargs, tolerance):
+    runs = _runs_with(width_kwargs=kwargs)
+    fit = fitting.fit_stage("width", [name], runs)
+    params = fit.effect_params(catalog.BY_NAME[name])
+    for key, allowed in tolerance.items():
+        assert params[key] == pytest.approx(kwargs[key], abs=allowed)
+    assert fit.values["K_d"] == pytest.approx(1.0e-3, rel=0.1)
+
+
+def test_tracking_lag_fit_recovers_latency_and_softness():
+    runs = _runs_with()
+    replays = []
+    for run in runs:
+        # The nominal arm: 2 ms late and 40 um/N soft along z.
+        replay = catalog.predict_pose(run, run.commanded, latency=0.002)
+        replay[:, 2] += 40e-6 * run.force
+        replays.append(replay)
+        run.measured = catalog.predict_pose(
+            run, replay, latency=0.010, gain_scale=0.5
+        )
+    fit = fitting.fit_stage("tracking", ["tracking_lag"], runs, replays)
+    params = fit.effect_params(catalog.BY_NAME["tracking_lag"])
+    assert params["latency"] == pytest.approx(0.010, abs=1e-3)
+    assert params["gain_scale"] == pytest.approx(0.5, abs=0.05)
+
+
+def test_noise_floor_and_gap_of_white_noise_and_of_an_offset():
+    rng = np.random.default_rng(1)
+    noise = 0.03 * rng.standard_normal(5000)
+    white = gap.pooled([gap.summarise(noise)])
+    assert white["noise"] == pytest.approx(0.03, rel=0.05)
+    assert white["gap"] < 0.005
+    shifted = gap.pooled([gap.summarise(noise + 0.05)])
+    assert shifted["gap"] == pytest.approx(0.05, rel=0.05)
+    assert shifted["noise"] == pytest.approx(0.03, rel=0.05)
+
+
+# --- Station runs with withheld effects ------------------------------------
+
+
+@pytest.fixture(scope="module")
+def run_sets(tmp_path_factory):
+    root = tmp_path_factory.mktemp("withheld")
+    worlds = {
+        "none": "",
+        "surface": "{effects: {surface_height: {slope: [0.003, -0.002]}}}",
+        "uncatalogued": "{effects: {tip_recession: {fraction: 1.0}}}",
+        "two": "{effects: {surface_height: {slope: [-0.002, 0.003]},"
+        " camera_bias: {}}}",
+    }
+    return {
+        name: make_run_set(root / name, text, count=6, jobs=2)
+        for name, text in worlds.items()
+    }
+
+
+def test_effect_free_runs_are_within_noise(run_sets):
+    report = diagnose(run_sets["none"], jobs=2, progress=False).report
+    assert report["verdict"]["status"] == "within_noise"
+    assert report["verdict"]["effect"] is None
+    for signal in ("pose", "force", "width"):
+        assert not report["gap"][signal]["significant"]
+        assert report["gap"][signal]["gap"] < report["gap"][signal]["floor"]
+    # The sensor's 0.03 N white noise is found in the data.
+    assert report["gap"]["force"]["noise"] == pytest.approx(0.03, rel=0.1)
+
+
+def test_a_tilted_table_is_named_and_measured(run_sets):
+    report = diagnose(run_sets["surface"], jobs=2, progress=False).report
+    verdict = report["verdict"]
+    assert verdict["status"] == "explained"
+    assert verdict["effect"] == "surface_height"
+    assert verdict["shrink"] >= 0.8
+    assert report["where"]["first"] == "force"
+    chosen = [e for e in report["effects"] if e["chosen"]]
+    assert chosen[0]["params"]["slope"] == pytest.approx(
+        [0.003, -0.002], abs=2e-4
+    )
+    assert "lower" in verdict["advice"] and "surface" in verdict["advice"]
+
+
+def test_an_uncatalogued_effect_is_unexplained(run_sets):
+    report = diagnose(run_sets["uncatalogued"], jobs=2, progress=False).report
+    assert report["gap"]["force"]["significant"]
+    assert report["verdict"]["status"] == "unexplained"
+    assert report["verdict"]["effect"] is None
+    assert not any(e["chosen"] for e in report["effects"])
+
+
+def test_two_effects_come_out_as_two_through_the_command(run_sets, tmp_path):
+    out = tmp_path / "report"
+    code = main(
+        ["-q", "diagnose", *map(str, run_sets["two"]), "--out", str(out)]
+        + ["--heldout", "2", "--jobs", "2"]
+    )
+    assert code == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["format"] == "drawing-drake-diagnosis/1"
+    assert set(report) >= {"gap", "where", "effects", "verdict"}
+    for entry in report["effects"]:
+        assert set(entry) >= {
+            "name",
+            "params",
+            "heldout_gap_before",
+            "heldout_gap_after",
+            "shrink",
+        }
+    verdict = report["verdict"]
+    assert verdict["status"] == "explained"
+    assert sorted(verdict["effect"]) == ["camera_bias", "surface_height"]
+    assert set(verdict["per_signal"]) == {"force", "width"}
+    assert report["heldout"] == 2 and report["folds"] == 3
+    page = (out / "report.html").read_text()
+    assert "surface_height" in page and "data:image/png;base64," in page
+
+
+# --- Bad input ---------------------------------------------------------------
+
+
+def test_too_few_runs_says_how_many(run_sets):
+    with pytest.raises(InputError, match="needs at least 4"):
+        load_runs(run_sets["none"][:3], heldout=2)
+
+
+def test_a_run_missing_a_file_is_named(run_sets, tmp_path):
+    broken = tmp_path / "broken"
+    shutil.copytree(run_sets["none"][0], broken)
+    (broken / "widths.csv").unlink()
+    with pytest.raises(InputError, match=r"broken.*missing \['widths.csv'\]"):
+        load_runs([broken, *run_sets["none"][1:3]])
+
+
+def test_wrong_columns_are_named(run_sets, tmp_path):
+    broken = tmp_path / "broken"
+    shutil.copytree(run_sets["none"][0], broken)
+    text = (broken / "measured.csv").read_text()
+    (broken / "measured.csv").write_text(text.replace("force", "f", 1))
+    with pytest.raises(InputError, match="measured.csv"):
+        load_runs([broken, *run_sets["none"][1:3]])
+
+
+def test_mixed_pencils_are_refused(run_sets, tmp_path):
+    other = tmp_path / "other"
+    shutil.copytree(run_sets["none"][0], other)
+    text = (other / "run.yaml").read_text()
+    (other / "run.yaml").write_text(text.replace("m: 5.45", "m: 4.0"))
+    with pytest.raises(InputError, match="different pencils"):
+        load_runs([*run_sets["none"][1:3], other])
+
+
+def test_the_same_run_twice_is_refused(run_sets):
+    runs = run_sets["none"]
+    with pytest.raises(InputError, match="given twice"):
+        load_runs([runs[0], runs[1], runs[0]])
+
+
+def test_unknown_effects_are_named(capsys, run_sets, tmp_path):
+    with pytest.raises(InputError, match="'tabel_tilt': not a catalogued"):
+        check_effect_names(["tabel_tilt"])
+    code = main(
+        ["diagnose", *map(str, run_sets["none"][:3])]
+        + ["--effects", "surface_height,bogus", "--out", str(tmp_path / "r")]
+    )
+    assert code == 2
+    assert "bogus" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
