@@ -75,6 +75,20 @@ def test_surface_height_fit_recovers_the_tilt_and_warp():
     assert params["slope"] == pytest.approx([0.003, -0.002], abs=1e-4)
     assert params["curvature"] == pytest.approx(0.05, abs=0.02)
     assert fit.values["theta"] == pytest.approx(-2000.0, rel=0.02)
+    assert params["bumps"] == []
+
+
+def test_surface_height_fit_finds_a_bump():
+    surface = catalog.surface_of(
+        bump_height=0.25e-3, bump_x=0.08, bump_y=0.06, bump_radius=0.012
+    )
+    runs = _runs_with(surface=surface)
+    fit = fitting.fit_stage("force", ["surface_height"], runs)
+    params = fit.effect_params(catalog.BY_NAME["surface_height"])
+    (bump,) = params["bumps"]
+    assert bump["center"] == pytest.approx([0.08, 0.06], abs=2e-3)
+    assert bump["radius"] == pytest.approx(0.012, abs=2e-3)
+    assert bump["height"] == pytest.approx(0.25e-3, abs=0.03e-3)
 
 
 @pytest.mark.parametrize(

@@ -26,13 +26,26 @@ def effect_sentence(effect: dict) -> str:
         heights = catalog.surface_extremes(p)
         side = max(heights, key=lambda k: abs(heights[k]))
         h = heights[side]
-        where = "higher" if h > 0 else "lower"
+        parts = []
+        if abs(h) >= 5e-6:
+            where = "higher" if h > 0 else "lower"
+            parts.append(
+                f"it is {_mm(abs(h))} {where} at the {side} edge than at its "
+                f"centre (slope {p['slope'][0]:.2g}, {p['slope'][1]:.2g}; "
+                f"curvature {p['curvature']:.2g} 1/m)"
+            )
+        for bump in p["bumps"]:
+            kind = "bump" if bump["height"] > 0 else "dip"
+            x, y = (1e3 * c for c in bump["center"])
+            parts.append(
+                f"a {_mm(abs(bump['height']))} {kind} of radius "
+                f"{_mm(bump['radius'])} stands at ({x:.0f}, {y:.0f}) mm"
+            )
+        detail = "; ".join(parts) or "its height varies"
         return (
-            f"The paper is not flat: it is {_mm(abs(h))} {where} at the "
-            f"{side} edge than at its centre (slope {p['slope'][0]:.2g}, "
-            f"{p['slope'][1]:.2g}; curvature {p['curvature']:.2g} 1/m). "
-            "Probe the surface map (`drawing-drake calibrate surface`) and "
-            "plan with it."
+            f"The paper is not flat: {detail}. Probe the surface map "
+            "(`drawing-drake calibrate surface`, on a finer grid for a "
+            "bump) and plan with it."
         )
     if name == "force_nonlinearity":
         if p["law"] == "stiffening":

@@ -62,9 +62,14 @@ class Effect:
     scale: tuple
     variants: tuple = ()
 
-    @property
-    def complexity(self) -> int:
-        return len(self.params) + (1 if self.variants else 0)
+    def fixed(self, variant) -> tuple:
+        """Parameters ``variant`` holds at their start (not fitted)."""
+        return FIXED_IN_VARIANT.get((self.name, variant), ())
+
+    def complexity(self, variant=None) -> int:
+        """Fitted parameters, plus one for a choice of variant."""
+        free = len(self.params) - len(self.fixed(variant))
+        return free + (1 if self.variants else 0)
 
 
 CATALOG = (
@@ -80,11 +85,20 @@ CATALOG = (
     Effect(
         "surface_height",
         "force",
-        ("slope_x", "slope_y", "curvature"),
-        (0.0, 0.0, 0.0),
-        (-0.2, -0.2, -10.0),
-        (0.2, 0.2, 10.0),
-        (1e-3, 1e-3, 0.1),
+        (
+            "slope_x",
+            "slope_y",
+            "curvature",
+            "bump_height",
+            "bump_x",
+            "bump_y",
+            "bump_radius",
+        ),
+        (0.0, 0.0, 0.0, 0.0, 0.1, 0.075, 0.01),
+        (-0.2, -0.2, -10.0, -3e-3, -0.05, -0.05, 3e-3),
+        (0.2, 0.2, 10.0, 3e-3, 0.25, 0.2, 0.05),
+        (1e-3, 1e-3, 0.1, 1e-4, 1e-2, 1e-2, 1e-3),
+        variants=("smooth", "bump"),
     ),
     Effect(
         "force_nonlinearity",
@@ -134,6 +148,15 @@ CATALOG = (
     ),
 )
 BY_NAME = {effect.name: effect for effect in CATALOG}
+#: A smooth surface has no bump.
+FIXED_IN_VARIANT = {
+    ("surface_height", "smooth"): (
+        "bump_height",
+        "bump_x",
+        "bump_y",
+        "bump_radius",
+    )
+}
 #: In the catalogue but acting on the planning model only: the world always
 #: deposits the swept ellipse, so it is reported as the planning model's gap.
 PLANNING_MODEL_EFFECTS = ("ellipse_projection",)
@@ -157,12 +180,29 @@ def predict_pose(run, replay, latency=0.0, gain_scale=1.0) -> np.ndarray:
     return commanded + (replayed - commanded) / gain_scale
 
 
-def surface_of(slope_x=0.0, slope_y=0.0, curvature=0.0) -> world.SurfaceHeight:
-    """The world's ``surface_height`` with these parameters."""
+def surface_of(
+    slope_x=0.0,
+    slope_y=0.0,
+    curvature=0.0,
+    bump_height=0.0,
+    bump_x=0.1,
+    bump_y=0.075,
+    bump_radius=0.01,
+) -> world.SurfaceHeight:
+    """The world's ``surface_height`` with these parameters (a bump only
+    when its height is not zero)."""
+    bumps = []
+    if bump_height != 0.0:
+        bumps.append(
+            world.Bump(
+                center=[bump_x, bump_y], radius=bump_radius, height=bump_height
+            )
+        )
     return world.SurfaceHeight(
         slope=[slope_x, slope_y],
         origin=list(SURFACE_ORIGIN),
         curvature=curvature,
+        bumps=bumps,
     )
 
 
@@ -253,18 +293,30 @@ def effect_world_params(effect: Effect, values, variant, nominal) -> dict:
             }
         return {"law": "saturating", "max_force": -theta * depth * p["shape"]}
     if effect.name == "surface_height":
+        bumps = []
+        if variant == "bump":
+            bumps.append(
+                {
+                    "center": [p["bump_x"], p["bump_y"]],
+                    "radius": p["bump_radius"],
+                    "height": p["bump_height"],
+                }
+            )
         return {
             "slope": [p["slope_x"], p["slope_y"]],
             "origin": list(SURFACE_ORIGIN),
             "curvature": p["curvature"],
+            "bumps": bumps,
         }
     return p
 
 
 def surface_extremes(params, extent=(0.0, 0.0, 0.2, 0.15)):
     """Height (m) of a fitted surface at the sheet's four edge midpoints."""
-    surface = surface_of(
-        params["slope"][0], params["slope"][1], params["curvature"]
+    surface = world.SurfaceHeight(
+        slope=list(params["slope"]),
+        origin=list(params["origin"]),
+        curvature=params["curvature"],
     )
     x0, y0, x1, y1 = extent
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2

@@ -9,8 +9,10 @@ shrinks, on runs held out from every fit.
    gap per signal, against the noise floor (``gap``).
 3. For every stage with a significant gap, every catalogued effect of that
    stage is added and fitted the same way; effects are ranked by held-out
-   gap shrink less a complexity penalty. Effects are taken greedily while
-   each removes at least half of what is left; the first must remove
+   gap shrink less a complexity penalty. The best is taken. When what it
+   leaves is material (``MATERIAL`` of the gap), pairs of the leading
+   effects are tried, and the best pair is taken if it removes at least
+   half of what the single effect left. The choice must remove
    ``EXPLAINED_SHRINK`` of the gap, or the stage's gap is unexplained.
 4. Intervals come from resampling the held-out runs.
 """
@@ -28,7 +30,11 @@ from drawing_drake.errors import InputError
 FORMAT = "drawing-drake-diagnosis/1"
 #: The shrink the best effect must reach for a gap to count as explained.
 EXPLAINED_SHRINK = 0.7
-#: A further effect must cut what is left by this fraction.
+#: Pairs of effects are tried when the best single one leaves more than
+#: this fraction of the gap, among this many leading candidates, and taken
+#: when the best pair cuts what it left by ``FURTHER_SHRINK``.
+MATERIAL = 0.2
+PAIR_CANDIDATES = 4
 FURTHER_SHRINK = 0.5
 #: Shrink given up per parameter beyond the first, in the ranking.
 COMPLEXITY_PENALTY = 0.02
@@ -206,6 +212,10 @@ def cross_validate(stage, effects, runs, replays, folds) -> CrossValidation:
     return CrossValidation(tuple(effects), stats, residuals, fits, full)
 
 
+def _complexity(effect, cv) -> int:
+    return effect.complexity(cv.full.variants.get(effect.name))
+
+
 def _diagnose_stage(stage, signal, unit, candidates, data, floor):
     runs, replays, folds = data
     nominal = cross_validate(stage, [], runs, replays, folds)
@@ -241,33 +251,34 @@ def _diagnose_stage(stage, signal, unit, candidates, data, floor):
                 "cv": cv,
                 "after": after,
                 "shrink": value,
-                "score": value - COMPLEXITY_PENALTY * (effect.complexity - 1),
+                "score": value
+                - COMPLEXITY_PENALTY * (_complexity(effect, cv) - 1),
             }
         )
     ranking.sort(key=lambda e: -e["score"])
     result["ranking"] = ranking
     best = ranking[0]
-    if best["shrink"] < EXPLAINED_SHRINK:
+    chosen, final = [best["name"]], best["cv"]
+    left = final.pooled()["gap"]
+    if left > max(floor, MATERIAL * before["gap"]):
+        # What the best single effect leaves is material: another effect
+        # may act too. Try every pair of the leading candidates, since
+        # the best pair need not contain the best single effect.
+        leaders = [entry["name"] for entry in ranking[:PAIR_CANDIDATES]]
+        pairs = []
+        for i, first in enumerate(leaders):
+            for second in leaders[i + 1 :]:
+                cv = cross_validate(
+                    stage, [first, second], runs, replays, folds
+                )
+                pairs.append((cv.pooled()["gap"], [first, second], cv))
+        if pairs:
+            value, names, cv = min(pairs, key=lambda p: p[0])
+            if value <= (1.0 - FURTHER_SHRINK) * left:
+                chosen, final = names, cv
+    if gap.shrink(before["gap"], final.pooled()["gap"]) < EXPLAINED_SHRINK:
         result["status"] = "unexplained"
         return result
-    chosen, final = [best["name"]], best["cv"]
-    while final.pooled()["gap"] > floor:
-        left = final.pooled()["gap"]
-        trials = []
-        for entry in ranking:
-            if entry["name"] in chosen:
-                continue
-            cv = cross_validate(
-                stage, chosen + [entry["name"]], runs, replays, folds
-            )
-            trials.append((cv.pooled()["gap"], entry["name"], cv))
-        if not trials:
-            break
-        value, name, cv = min(trials, key=lambda t: t[0])
-        if value > (1.0 - FURTHER_SHRINK) * left:
-            break
-        chosen.append(name)
-        final = cv
     result["chosen"] = chosen
     result["final"] = final
     result["status"] = "explained"
@@ -325,7 +336,7 @@ def _report(runs, replays, stages, heldout, folds) -> dict:
                     "shrink_interval": gap.bootstrap_shrink(
                         s["nominal"].stats, entry["cv"].stats
                     ),
-                    "complexity": effect.complexity,
+                    "complexity": _complexity(effect, entry["cv"]),
                     "score": entry["score"],
                     "chosen": entry["name"] in s["chosen"],
                 }

@@ -77,10 +77,9 @@ def residual(fit: StageFit, run, replay=None) -> np.ndarray:
     if fit.stage == "force":
         surface = None
         if "surface_height" in fit.effects:
+            effect = catalog.BY_NAME["surface_height"]
             surface = catalog.surface_of(
-                get("surface_height", "slope_x", 0.0),
-                get("surface_height", "slope_y", 0.0),
-                get("surface_height", "curvature", 0.0),
+                **{name: v[f"surface_height.{name}"] for name in effect.params}
             )
         nonlinearity = None
         if "force_nonlinearity" in fit.effects:
@@ -146,46 +145,81 @@ def fit_stage(stage, effect_names, runs, replays=None) -> StageFit:
     for combination in itertools.product(*choices):
         variants = dict(combination)
         x0 = list(start)
-        for i, name in enumerate(names):
-            if name == "force_nonlinearity.shape":
-                saturating = variants[name.split(".")[0]] == "saturating"
-                x0[i] = 2.0 if saturating else 1.0
-        fit = _solve(
-            stage,
-            tuple(effect_names),
-            names,
-            x0,
-            lower,
-            upper,
-            scale,
-            variants,
-            depth,
-            runs,
-            replays,
-        )
-        if best is None or fit[1] < best[1]:
-            best = fit
+        free = np.ones(len(names), bool)
+        for effect in effects:
+            for p in effect.fixed(variants.get(effect.name)):
+                free[names.index(f"{effect.name}.{p}")] = False
+        if "force_nonlinearity" in variants:
+            saturating = variants["force_nonlinearity"] == "saturating"
+            x0[names.index("force_nonlinearity.shape")] = (
+                2.0 if saturating else 1.0
+            )
+        problem = (stage, tuple(effect_names), names, lower, upper, scale)
+        starts = [x0]
+        if variants.get("surface_height") == "bump":
+            starts = _bump_starts(problem, x0, free, variants, depth, runs)
+        for x_start in starts:
+            fit, cost, count = _solve(
+                problem, x_start, free, variants, depth, runs, replays
+            )
+            # Variants differ in size: compare by the Bayesian information
+            # criterion, not by the cost alone.
+            bic = count * np.log(max(cost, 1e-300) / count) + int(
+                free.sum()
+            ) * np.log(count)
+            if best is None or bic < best[1]:
+                best = (fit, bic)
     return best[0]
 
 
-def _solve(
-    stage,
-    effects,
-    names,
-    x0,
-    lower,
-    upper,
-    scale,
-    variants,
-    depth,
-    runs,
-    replays,
-):
+def _bump_starts(problem, x0, free, variants, depth, runs, count=3):
+    """Starting points for a bump: where a smooth surface's fit leaves the
+    largest force residuals, at most ``count``, 2 cm apart."""
+    stage, effects, names, lower, upper, scale = problem
+    smooth = dict(variants, surface_height="smooth")
+    smooth_free = free.copy()
+    for p in catalog.BY_NAME["surface_height"].fixed("smooth"):
+        smooth_free[names.index(f"surface_height.{p}")] = False
+    fit, *_ = _solve(problem, x0, smooth_free, smooth, depth, runs, None)
+    theta = fit.values["theta"]
+    points = []
+    for run in runs:
+        r = residual(fit, run)
+        kernel = np.ones(15) / 15
+        smoothed = np.convolve(np.nan_to_num(r), kernel, mode="same")
+        for k in np.argsort(-np.abs(smoothed))[:40:4]:
+            points.append((abs(smoothed[k]), run.measured[k, :2], smoothed[k]))
+    points.sort(key=lambda p: -p[0])
+    starts, centres = [], []
+    for _, xy, value in points:
+        if any(np.hypot(*(xy - c)) < 0.02 for c in centres):
+            continue
+        centres.append(xy)
+        x = np.array([fit.values[n] for n in names])
+        x[names.index("surface_height.bump_x")] = xy[0]
+        x[names.index("surface_height.bump_y")] = xy[1]
+        # More force than predicted: the surface stands higher there.
+        x[names.index("surface_height.bump_height")] = value / -theta
+        x[names.index("surface_height.bump_radius")] = 0.01
+        starts.append(list(x))
+        if len(starts) == count:
+            break
+    return starts or [x0]
+
+
+def _solve(problem, x0, free, variants, depth, runs, replays):
+    """Least squares over the ``free`` parameters from ``x0``; returns the
+    fit, its cost (sum of squared residuals) and how many residuals."""
+    stage, effects, names, lower, upper, scale = problem
+    x0 = np.clip(np.asarray(x0, float), lower, upper)
+
     def make(x):
+        full = x0.copy()
+        full[free] = x
         return StageFit(
             stage,
             effects,
-            dict(zip(names, map(float, x), strict=True)),
+            dict(zip(names, map(float, full), strict=True)),
             variants,
             depth,
         )
@@ -199,20 +233,22 @@ def _solve(
         flat = np.concatenate([np.ravel(p) for p in parts])
         return flat[np.isfinite(flat)]
 
-    if not names:
-        fit = make([])
-        return fit, float(np.sum(stacked([]) ** 2))
-    x0 = np.clip(x0, lower, upper)
+    if not free.any():
+        r = stacked(x0[free])
+        return make(x0[free]), float(np.sum(r**2)), len(r)
+    x = x0[free]
     if stage == "tracking":
-        x0 = _latency_grid(stacked, x0, names)
+        x = _latency_grid(
+            stacked, x, [n for n, f in zip(names, free, strict=True) if f]
+        )
     solution = least_squares(
         stacked,
-        x0,
-        bounds=(lower, upper),
-        x_scale=np.asarray(scale),
+        x,
+        bounds=(np.asarray(lower)[free], np.asarray(upper)[free]),
+        x_scale=np.asarray(scale)[free],
         method="trf",
     )
-    return make(solution.x), float(2.0 * solution.cost)
+    return make(solution.x), float(2.0 * solution.cost), len(solution.fun)
 
 
 def _latency_grid(stacked, x0, names):
