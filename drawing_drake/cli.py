@@ -394,6 +394,16 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     _add_parallel_options(diagnose)
 
+    emulator = commands.add_parser(
+        "emulator",
+        help="a loopback UR e-series controller (RTDE, dashboard, script "
+        "ports) on 127.0.0.1, with an emulated arm behind it",
+    )
+    _add_scenario_options(emulator)
+    emulator.add_argument(
+        "--rate", type=_finite, default=500.0, help="control rate (Hz)"
+    )
+
     demo = commands.add_parser(
         "demo",
         help=(
@@ -787,6 +797,30 @@ def _run_diagnose(args) -> int:
     return 0
 
 
+def _run_emulator(args) -> int:
+    from drawing_drake.hardware.emulator import serve
+    from drawing_drake.scenario import LoadScenario
+
+    if not (1.0 <= args.rate <= 1000.0):
+        raise InputError(f"--rate {args.rate}: must be in [1, 1000] Hz.")
+    scenario = LoadScenario(
+        filename=args.scenario, scenario_text=args.scenario_text
+    )
+
+    def ready():
+        print(
+            "emulator listening on 127.0.0.1: RTDE 30004, dashboard 29999, "
+            f"scripts 30001-30003, {args.rate:g} Hz; Ctrl-C ends it",
+            flush=True,
+        )
+
+    try:
+        serve(scenario, rate=args.rate, ready=ready)
+    except OSError as error:
+        raise InputError(str(error)) from None
+    return 0
+
+
 def _run_simulate(args) -> int:
     from drawing_drake.experiments.station_run import run_on_station
     from drawing_drake.measurement.raster import error_metric
@@ -874,6 +908,8 @@ def main(argv=None) -> int:
             return _run_calibrate(args)
         if args.command == "diagnose":
             return _run_diagnose(args)
+        if args.command == "emulator":
+            return _run_emulator(args)
         return _run_demo(args)
     except InputError as error:
         print(f"drawing-drake: error: {error}", file=sys.stderr)
