@@ -67,7 +67,11 @@ class EmulatedArm:
         self.force = 0.0
         self.safety_mode = SAFETY_MODE_NORMAL
         self.program_running = False
+        self.watchdog = 0.1
+        self.stop_reason = ""
         self.time = 0.0
+        self._heartbeat = None
+        self._quiet = 0.0
         self._lock = threading.Lock()
 
     def X_BT(self, q=None):
@@ -84,12 +88,24 @@ class EmulatedArm:
         with self._lock:
             self.time += dt
             command = inputs.get(servo.COMMAND, servo.HOLD)
+            beat = inputs.get(servo.HEARTBEAT)
+            if beat != self._heartbeat:
+                self._heartbeat, self._quiet = beat, 0.0
+            else:
+                self._quiet += dt
+            if self.program_running and self._quiet > self.watchdog:
+                self.program_running = False
+                self.stop_reason = "watchdog: the host went silent"
             if self.program_running and command == servo.SERVO:
                 self.target = np.array(
                     [inputs.get(name, 0.0) for name in servo.TARGET]
                 )
             if self.program_running and command == servo.STOP:
                 self.program_running = False
+                self.stop_reason = "stopped by the host"
+            if not self.program_running:
+                # stopj: the arm stays where it is.
+                self.target = self.q.copy()
             if self.safety_mode != SAFETY_MODE_NORMAL:
                 self.target = self.q.copy()
             error = self.target - self.q
@@ -104,6 +120,7 @@ class EmulatedArm:
             if self.force > self.protective_stop_force:
                 self.safety_mode = SAFETY_MODE_PROTECTIVE_STOP
                 self.program_running = False
+                self.stop_reason = "protective stop: force limit"
 
     def _paper_force(self) -> float:
         p_PT = (self._X_PB @ self.X_BT()).translation()
@@ -438,10 +455,18 @@ class UrControllerEmulator:
             self._run_script(text.decode("utf-8", "replace"))
 
     def _run_script(self, text: str) -> None:
+        import re
+
         self.scripts.append(text)
         if "drawing_drake_servo" in text:
+            watchdog = re.search(r"if quiet > ([0-9.eE+-]+):", text)
             with self._lock:
                 self.inputs[servo.COMMAND] = servo.HOLD
+                if watchdog:
+                    self.arm.watchdog = float(watchdog.group(1))
+                self.arm._quiet = 0.0
+                self.arm.stop_reason = ""
+                self.arm.target = self.arm.q.copy()
             self.arm.program_running = True
 
 

@@ -1,0 +1,142 @@
+"""A minimal RTDE writer: the host's end of the servo protocol.
+
+ur_rtde's ``RTDEReceiveInterface`` reads the robot; this client sets up one
+input recipe (``servo_protocol.INPUTS``) and streams it, one package per
+control period, from a thread of its own that keeps the period with a
+deadline (not one Python call per Drake step, which jitters with the
+simulation's load).
+"""
+
+import socket
+import struct
+import threading
+import time
+
+from drawing_drake.hardware import rtde_protocol as rtde
+from drawing_drake.hardware import servo_protocol as servo
+
+
+class RtdeError(ConnectionError):
+    """The controller refused or dropped the RTDE session."""
+
+
+class RtdeWriter:
+    """Connects to ``host``:30004 and sets up the servo protocol's inputs.
+
+    ``set(command, target)`` changes what is streamed; ``start(rate)``
+    streams it at ``rate`` Hz with a heartbeat; ``close`` stops. Send times
+    (s, ``time.perf_counter``) are kept in ``send_times`` for benchmarks.
+    """
+
+    def __init__(self, host: str, *, port: int = 30004, timeout=2.0):
+        self.host = host
+        try:
+            self._socket = socket.create_connection((host, port), timeout)
+        except OSError as error:
+            raise RtdeError(
+                f"RTDE at {host}:{port}: cannot connect ({error}); is the "
+                "robot on, on this network, and in remote control?"
+            ) from None
+        self._socket.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self._request(rtde.REQUEST_PROTOCOL_VERSION, struct.pack(">H", 2))
+        reply = self._request(
+            rtde.CONTROL_PACKAGE_SETUP_INPUTS, ",".join(servo.INPUTS).encode()
+        )
+        self._recipe = reply[0]
+        types = reply[1:].decode().split(",")
+        if self._recipe == 0 or any(
+            t in ("NOT_FOUND", "IN_USE") for t in types
+        ):
+            raise RtdeError(
+                f"RTDE at {host}: the controller refused the servo inputs "
+                f"{list(servo.INPUTS)}: {types}; another client may hold "
+                "these registers."
+            )
+        self._types = types
+        self._layout = rtde.recipe_struct(types)
+        self._request(rtde.CONTROL_PACKAGE_START)
+        self._lock = threading.Lock()
+        self._command = servo.HOLD
+        self._target = [0.0] * 6
+        self._heartbeat = 0
+        self._stop = threading.Event()
+        self._thread = None
+        self.send_times = []
+        self.error = None
+
+    def _request(self, kind, payload=b"") -> bytes:
+        self._socket.sendall(rtde.package(kind, payload))
+        while True:
+            reply_kind, reply = rtde.read_package(self._socket)
+            if reply_kind == kind:
+                return reply
+            if reply_kind == rtde.TEXT_MESSAGE:
+                continue
+
+    def set(self, command: int, target=None) -> None:
+        """What to stream from now on."""
+        with self._lock:
+            self._command = command
+            if target is not None:
+                self._target = [float(v) for v in target]
+
+    def send(self) -> None:
+        """Send one package now (the heartbeat advances)."""
+        with self._lock:
+            self._heartbeat = (self._heartbeat + 1) % 2**31
+            values = [self._command, self._heartbeat, *self._target]
+        data = self._layout.pack(*values)
+        self._socket.sendall(
+            rtde.package(rtde.DATA_PACKAGE, bytes([self._recipe]) + data)
+        )
+        self.send_times.append(time.perf_counter())
+
+    def start(self, rate: float) -> None:
+        """Stream at ``rate`` Hz on a thread until ``close``."""
+        period = 1.0 / rate
+
+        def loop():
+            deadline = time.perf_counter()
+            try:
+                while not self._stop.is_set():
+                    self.send()
+                    deadline += period
+                    delay = deadline - time.perf_counter()
+                    if delay > 0:
+                        time.sleep(delay)
+                    else:
+                        deadline = time.perf_counter()
+            except OSError as error:
+                self.error = error
+
+        self._thread = threading.Thread(target=loop, daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        """Stop streaming (after one last STOP) and disconnect."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
+        try:
+            self.set(servo.STOP)
+            self.send()
+        except OSError:
+            pass
+        self._socket.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def send_script(host: str, text: str, *, port: int = 30002) -> None:
+    """Send a URScript program to the controller's secondary interface."""
+    try:
+        with socket.create_connection((host, port), 2.0) as connection:
+            connection.sendall(text.encode() + b"\n")
+    except OSError as error:
+        raise RtdeError(
+            f"URScript to {host}:{port}: cannot send ({error})."
+        ) from None
