@@ -55,9 +55,10 @@ class Ur5eSimDriver:
 
 @dc.dataclass(kw_only=True)
 class Ur5eRtdeDriver:
-    """A real UR5e over RTDE (the hardware station; not built yet)."""
+    """A real UR5e over RTDE: the hardware-interface station
+    (``drawing_drake.hardware``)."""
 
-    # Robot controller address.
+    # Robot controller address (the emulator listens on 127.0.0.1).
     robot_ip: str = "192.168.1.10"
     # Control loop rate (Hz): 500 for e-series, 125 for CB-series.
     control_rate: float = 500.0
@@ -65,6 +66,34 @@ class Ur5eRtdeDriver:
     lookahead_time: float = 0.1
     # servoJ gain, in [100, 2000].
     gain: float = 300.0
+    # The host's silence (s) after which the controller stops the arm.
+    watchdog: float = 0.1
+    # Payload mass (kg) and centre of mass in tool0 (m): the holder and
+    # pencil, set on the controller before moving.
+    payload: float = 0.15
+    payload_cog: list[float] = dc.field(
+        default_factory=lambda: [0.0, 0.0, 0.05]
+    )
+    # Normal force (N) that stops the motion at once: the rigid mount makes
+    # excess force a hard limit.
+    force_limit: float = 6.0
+    # The workspace a plan must stay in: the sheet, grown by this margin
+    # (m), and from this far below the surface to this far above (m).
+    workspace_margin: float = 0.01
+    workspace_depth: float = 0.004
+    workspace_height: float = 0.05
+    # Largest tip speed (m/s) and joint speed (rad/s) a plan may ask for.
+    max_tip_speed: float = 0.1
+    max_joint_speed: float = 1.0
+    # The camera: an OpenCV VideoCapture device (an index such as "0", a
+    # /dev/video path, a URL or an image file), its resolution [width,
+    # height] (pixels), and a locked exposure (the device's units), or
+    # null for automatic.
+    camera_device: str = "0"
+    camera_resolution: list[int] = dc.field(
+        default_factory=lambda: [3840, 2160]
+    )
+    camera_exposure: float | None = None
 
 
 @dc.dataclass(kw_only=True)
@@ -225,6 +254,8 @@ def validate_scenario(scenario: Scenario) -> None:
     if scenario.world.effects.wear_law is not None:
         validate_wear_law(scenario.world.effects.wear_law)
     driver = scenario.driver
+    if isinstance(driver, Ur5eRtdeDriver):
+        validate_rtde_driver(driver)
     if isinstance(driver, Ur5eSimDriver):
         for name in ("kp", "kd"):
             gains = getattr(driver, name)
@@ -262,3 +293,42 @@ def validate_scenario(scenario: Scenario) -> None:
             f"motion.hover_height = {motion.hover_height!r}: must be in "
             "(0, 0.2) m."
         )
+
+
+def validate_rtde_driver(driver: Ur5eRtdeDriver) -> None:
+    """Raise InputError naming the first ``driver`` field out of range."""
+    checks = [
+        ("control_rate", 1 <= driver.control_rate <= 1000, "in [1, 1000] Hz"),
+        (
+            "lookahead_time",
+            0.03 <= driver.lookahead_time <= 0.2,
+            "in [0.03, 0.2] s (servoJ's range)",
+        ),
+        ("gain", 100 <= driver.gain <= 2000, "in [100, 2000] (servoJ's)"),
+        ("watchdog", 0.004 <= driver.watchdog <= 1.0, "in [0.004, 1] s"),
+        ("payload", 0 <= driver.payload <= 5.0, "in [0, 5] kg (UR5e)"),
+        ("payload_cog", len(driver.payload_cog) == 3, "[x, y, z] in tool0"),
+        ("force_limit", 0 < driver.force_limit <= 50, "in (0, 50] N"),
+        ("workspace_margin", 0 <= driver.workspace_margin <= 0.1, "0-0.1 m"),
+        ("workspace_depth", 0 < driver.workspace_depth <= 0.02, "0-0.02 m"),
+        ("workspace_height", 0 < driver.workspace_height <= 0.5, "0-0.5 m"),
+        ("max_tip_speed", 0 < driver.max_tip_speed <= 0.5, "in (0, 0.5] m/s"),
+        (
+            "max_joint_speed",
+            0 < driver.max_joint_speed <= 3.14,
+            "in (0, 3.14] rad/s",
+        ),
+        (
+            "camera_resolution",
+            len(driver.camera_resolution) == 2
+            and min(driver.camera_resolution) > 0,
+            "[width, height] in pixels",
+        ),
+    ]
+    for name, ok, valid in checks:
+        if not ok:
+            raise InputError(
+                f"driver.{name} = {getattr(driver, name)!r}: must be {valid}."
+            )
+    if not driver.robot_ip.strip():
+        raise InputError("driver.robot_ip is empty: give the robot's address.")

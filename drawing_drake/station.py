@@ -46,7 +46,6 @@ from pydrake.systems.primitives import (
 )
 
 from drawing_drake import frames
-from drawing_drake.errors import InputError
 from drawing_drake.measurement.photograph import CameraConfig
 from drawing_drake.scenario import Scenario, Ur5eRtdeDriver, validate_scenario
 from drawing_drake.systems import Deposition, ToolWear
@@ -228,15 +227,14 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
       hardware: build the hardware-interface diagram instead.
 
     Raises:
-      InputError: for an invalid scenario, or for a hardware request: the
-        hardware-interface station is not built yet.
+      InputError: for an invalid scenario, or for hardware without a
+        ``!Ur5eRtdeDriver`` driver.
     """
     validate_scenario(scenario)
     if hardware or isinstance(scenario.driver, Ur5eRtdeDriver):
-        raise InputError(
-            "the hardware-interface station (hardware=True, driver "
-            "!Ur5eRtdeDriver) is not available yet; use !Ur5eSimDriver."
-        )
+        from drawing_drake.hardware.station import MakeHardwareStation
+
+        return MakeHardwareStation(scenario)
     builder = DiagramBuilder()
     step = scenario.simulation.time_step
     plant, scene_graph = AddMultibodyPlant(
@@ -407,9 +405,7 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
         plant.get_body_poses_output_port(), pose.GetInputPort("body_poses")
     )
     builder.ExportOutput(pose.GetOutputPort("tcp_pose"), TCP_POSE_MEASURED)
-    _add_tip_estimator(
-        builder, scenario, X_WB.inverse() @ X_WP, pose, tcp_force
-    )
+    add_tip_estimator(builder, scenario, X_WB.inverse() @ X_WP, pose, tcp_force)
 
     if meshcat is not None:
         _look_at_paper(meshcat, X_WP, scenario.paper.size)
@@ -458,8 +454,9 @@ def _look_at_paper(meshcat, X_WP, size) -> None:
     meshcat.SetCameraPose(centre + np.array([0.75, -0.85, 0.6]), centre)
 
 
-def _add_tip_estimator(builder, scenario, X_BP, pose, tcp_force) -> None:
-    """tool.tip_state_estimated: the model's wear of the measured tip."""
+def add_tip_estimator(builder, scenario, X_BP, pose, tcp_force) -> None:
+    """tool.tip_state_estimated: the model's wear of the measured tip, from
+    ``pose``'s ``tcp_pose`` output and the ``tcp_force`` port (both in B)."""
     measured = builder.AddNamedSystem("measured_tip", MeasuredTip(X_BP))
     builder.Connect(
         pose.GetOutputPort("tcp_pose"), measured.GetInputPort("tcp_pose")

@@ -52,8 +52,8 @@ def test_ports_are_named_and_sized(fast_scenario):
     }
 
 
-def test_hardware_station_is_refused_clearly(fast_scenario):
-    with pytest.raises(InputError, match="hardware-interface station"):
+def test_hardware_station_needs_the_rtde_driver(fast_scenario):
+    with pytest.raises(InputError, match="needs driver: !Ur5eRtdeDriver"):
         station.MakeDrawingStation(fast_scenario, hardware=True)
 
 

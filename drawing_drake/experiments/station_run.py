@@ -30,7 +30,7 @@ from drawing_drake.planning.motion import (
 )
 from drawing_drake.planning.plan import Plan
 from drawing_drake.runlog import RunInfo, RunLog
-from drawing_drake.scenario import Scenario
+from drawing_drake.scenario import Scenario, Ur5eRtdeDriver
 from drawing_drake.stroke import ReferenceStroke
 from drawing_drake.systems.camera import WidthMeasurement
 
@@ -98,8 +98,16 @@ def run_on_station(
     iteration: int = 0,
     notes: str = "",
 ) -> StationRun:
-    """Draw ``plan`` on the simulated station and return its run."""
+    """Draw ``plan`` on the simulated station and return its run.
+
+    A scenario whose driver is ``!Ur5eRtdeDriver`` draws on the robot
+    instead (``drawing_drake.hardware.run``), so calibrations and
+    experiments run on hardware unchanged; its world truth is unknown
+    (NaN).
+    """
     check_plan_meets_paper(plan)
+    if isinstance(scenario.driver, Ur5eRtdeDriver):
+        return _run_on_hardware(scenario, plan, reference, iteration, notes)
     H = calibrate_camera(scenario)
     drive = _drive(scenario, plan, reference, H, meshcat)
     measured = measured_rows(scenario, plan, drive["pose"], drive["wrench"])
@@ -136,6 +144,36 @@ def run_on_station(
         wall_time=drive["wall_time"],
         simulated_time=drive["simulated_time"],
         draw_wall_time=drive["draw_wall_time"],
+    )
+
+
+def _run_on_hardware(scenario, plan, reference, iteration, notes):
+    from drawing_drake.hardware.driver import VideoCaptureCamera
+    from drawing_drake.hardware.run import run_on_hardware
+
+    driver = scenario.driver
+    camera = VideoCaptureCamera(
+        driver.camera_device, driver.camera_resolution, driver.camera_exposure
+    )
+    H = detect_homography(camera.grab(), MarkerLayout())
+    start = time.perf_counter()
+    run = run_on_hardware(scenario, plan, reference, H, iteration=iteration)
+    if run.stopped:
+        raise InputError(
+            f"the robot stopped the run ({notes or 'stroke'}): {run.stopped}."
+        )
+    run.log.info.notes = notes
+    wall = time.perf_counter() - start
+    nan = np.full(len(plan), np.nan)
+    return StationRun(
+        log=run.log,
+        true_force=nan,
+        true_tip_state=np.full((len(plan), 3), np.nan),
+        true_tip_position=np.full((len(plan), 3), np.nan),
+        estimated_tip_state=np.full((len(plan), 3), np.nan),
+        wall_time=wall,
+        simulated_time=run.check.duration,
+        draw_wall_time=wall,
     )
 
 
@@ -289,6 +327,13 @@ def draw_all(
     from drawing_drake.experiments.runner import run_all
     from drawing_drake.scenario import dump_scenario
 
+    if isinstance(scenario.driver, Ur5eRtdeDriver) and (
+        jobs != 1 or scheduler is not None
+    ):
+        raise InputError(
+            "one robot draws one stroke at a time: give --jobs 1 and no "
+            "--scheduler with a !Ur5eRtdeDriver scenario."
+        )
     text = dump_scenario(scenario)
     work = [(text, plan, reference, notes) for plan, reference in plans]
     return run_all(

@@ -1,0 +1,149 @@
+"""One stroke on the hardware-interface station, from plan to run log.
+
+``run_on_hardware`` checks the plan against the driver's limits before
+anything moves (``safety.check_plan``; ``dry_run`` stops there), connects,
+drives the diagram at real time through approach, touch-down, drawing and
+lift-off, samples the measured ports at every plan sample, photographs and
+measures. Whatever ends the run (the last sample, a safety stop, a lost
+connection, an exception or Ctrl-C) the arm is stopped and what was logged
+is kept: a stopped run's log holds the samples it reached, and its notes
+say why it stopped.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drawing_drake import station
+from drawing_drake.experiments.station_run import measured_rows
+from drawing_drake.hardware.driver import RtdeSession
+from drawing_drake.hardware.safety import SafetyStop, check_plan, driver_of
+from drawing_drake.hardware.station import MakeHardwareStation
+from drawing_drake.measurement.widths import measure_widths
+from drawing_drake.planning.motion import plan_to_joint_trajectory
+from drawing_drake.planning.plan import Plan
+from drawing_drake.runlog import RunInfo, RunLog
+from drawing_drake.stroke import ReferenceStroke
+
+
+@dc.dataclass
+class HardwareRun:
+    """A hardware run: its log (None for a dry run), the plan check, and
+    why it stopped early ("" when it ran to the end)."""
+
+    log: RunLog | None
+    check: object
+    stopped: str = ""
+
+
+def run_on_hardware(
+    scenario,
+    plan: Plan,
+    reference: ReferenceStroke,
+    H_paper_from_image,
+    *,
+    dry_run: bool = False,
+    iteration: int = 0,
+) -> HardwareRun:
+    """Draw ``plan`` on the robot of ``scenario.driver``; see the module."""
+    driver = driver_of(scenario)
+    check = check_plan(plan, scenario)
+    if dry_run:
+        return HardwareRun(None, check)
+    trajectory = plan_to_joint_trajectory(plan, scenario)
+    session = RtdeSession(driver)
+    builder = DiagramBuilder()
+    hardware = builder.AddNamedSystem(
+        "station", MakeHardwareStation(scenario, session)
+    )
+    source = builder.AddNamedSystem(
+        "commands",
+        TrajectorySource(
+            PiecewisePolynomial.FirstOrderHold(trajectory.t, trajectory.q.T)
+        ),
+    )
+    builder.Connect(
+        source.get_output_port(),
+        hardware.GetInputPort(station.POSITION_COMMANDED),
+    )
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.set_target_realtime_rate(1.0)
+    context = simulator.get_mutable_context()
+    hardware_context = hardware.GetMyContextFromRoot(context)
+    count = len(plan)
+    pose, wrench = np.zeros((count, 6)), np.zeros((count, 6))
+    reached, stopped = 0, ""
+    try:
+        session.connect()
+        simulator.Initialize()
+        epsilon = 1e-3 * trajectory.dt
+        for k, t in enumerate(trajectory.t):
+            simulator.AdvanceTo(float(t) + epsilon)
+            i = k - trajectory.draw_start
+            if 0 <= i < count:
+                pose[i] = hardware.GetOutputPort(
+                    station.TCP_POSE_MEASURED
+                ).Eval(hardware_context)
+                wrench[i] = hardware.GetOutputPort(
+                    station.TCP_FORCE_MEASURED
+                ).Eval(hardware_context)
+                reached = i + 1
+    except SafetyStop as stop:
+        stopped = stop.reason
+    except KeyboardInterrupt:
+        stopped = "interrupted (Ctrl-C)"
+    finally:
+        session.stop()
+    if reached < 2:
+        return HardwareRun(None, check, stopped or "no plan sample reached")
+    done = _first(plan, reached)
+    ref = _first_reference(reference, reached)
+    image = hardware.GetOutputPort(station.CAMERA_RGB_IMAGE).Eval(
+        hardware_context
+    )
+    widths, _ = measure_widths(
+        image,
+        H_paper_from_image,
+        ref,
+        source="camera.rgb_image",
+        require_stroke=False,
+    )
+    info = RunInfo(
+        source="hardware",
+        tool=scenario.tool,
+        planning_model=scenario.planning_model,
+        dt=plan.dt,
+        iteration=iteration,
+        seed=scenario.seed,
+        notes=f"stopped: {stopped}" if stopped else "",
+    )
+    log = RunLog(
+        info=info,
+        reference=ref,
+        plan=done,
+        measured=measured_rows(
+            scenario, done, pose[:reached], wrench[:reached]
+        ),
+        canvas=image,
+        H_paper_from_image=H_paper_from_image,
+        widths={"t": ref.t, "x": ref.x, "y": ref.y, "width": widths},
+    )
+    return HardwareRun(log, check, stopped)
+
+
+def _first(plan: Plan, count: int) -> Plan:
+    return Plan(*(getattr(plan, f.name)[:count] for f in dc.fields(Plan)))
+
+
+def _first_reference(reference: ReferenceStroke, count: int):
+    return ReferenceStroke(
+        reference.t[:count],
+        reference.x[:count],
+        reference.y[:count],
+        reference.width[:count],
+    )

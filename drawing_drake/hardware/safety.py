@@ -1,0 +1,128 @@
+"""Safety on the real robot: a plan is checked before any motion, and the
+force is watched during it.
+
+``check_plan`` refuses a plan, before anything is sent, that leaves the
+workspace (the sheet grown by a margin, from a little below its surface to
+a little above), asks the tip or a joint to move faster than the driver's
+limits (the approach, touch-down and lift-off included), or predicts more
+force than the limit. ``--dry-run`` is this check alone. ``ForceMonitor``
+stops the motion the first control period the measured force passes the
+limit: the paper's rigid mount makes excess force a hard constraint.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+
+from drawing_drake.errors import InputError
+from drawing_drake.planning.motion import plan_to_joint_trajectory
+from drawing_drake.planning.plan import Plan
+from drawing_drake.scenario import Scenario, Ur5eRtdeDriver
+
+
+class SafetyStop(RuntimeError):
+    """The run was stopped for safety; ``reason`` says why."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
+@dc.dataclass
+class PlanCheck:
+    """What ``check_plan`` measured of a plan that passed."""
+
+    duration: float
+    max_tip_speed: float
+    max_joint_speed: float
+    max_force: float
+    lowest_z: float
+    highest_z: float
+
+
+def driver_of(scenario: Scenario) -> Ur5eRtdeDriver:
+    driver = scenario.driver
+    if not isinstance(driver, Ur5eRtdeDriver):
+        raise InputError(
+            "the hardware station needs driver: !Ur5eRtdeDriver in the "
+            f"scenario; it has {type(driver).__name__}."
+        )
+    return driver
+
+
+def check_plan(plan: Plan, scenario: Scenario) -> PlanCheck:
+    """Refuse an unsafe ``plan`` (InputError naming the first sample and
+    the limit); returns what was measured."""
+    driver = driver_of(scenario)
+    width, height = scenario.paper.size
+    m = driver.workspace_margin
+    bounds = {
+        "x": (plan.x, -m, width + m),
+        "y": (plan.y, -m, height + m),
+        "z": (plan.z, -driver.workspace_depth, driver.workspace_height),
+    }
+    for axis, (values, low, high) in bounds.items():
+        outside = np.flatnonzero((values < low) | (values > high))
+        if outside.size:
+            k = int(outside[0])
+            raise InputError(
+                f"plan sample {k} (t = {plan.t[k]:.3f} s) leaves the "
+                f"workspace: {axis} = {values[k] * 1e3:.2f} mm, outside "
+                f"[{low * 1e3:.1f}, {high * 1e3:.1f}] mm in P (the sheet "
+                f"and driver.workspace_*); nothing was sent."
+            )
+    speed = np.sqrt(plan.vx**2 + plan.vy**2 + plan.vz**2)
+    fast = np.flatnonzero(speed > driver.max_tip_speed)
+    if fast.size:
+        k = int(fast[0])
+        raise InputError(
+            f"plan sample {k} (t = {plan.t[k]:.3f} s) moves the tip at "
+            f"{speed[k] * 1e3:.1f} mm/s, over driver.max_tip_speed = "
+            f"{driver.max_tip_speed * 1e3:.1f} mm/s; nothing was sent."
+        )
+    strong = np.flatnonzero(plan.force > driver.force_limit)
+    if strong.size:
+        k = int(strong[0])
+        raise InputError(
+            f"plan sample {k} (t = {plan.t[k]:.3f} s) predicts "
+            f"{plan.force[k]:.2f} N, over driver.force_limit = "
+            f"{driver.force_limit:.2f} N; nothing was sent."
+        )
+    trajectory = plan_to_joint_trajectory(plan, scenario)
+    rates = np.abs(np.diff(trajectory.q, axis=0)) / trajectory.dt
+    joint = float(rates.max())
+    if joint > driver.max_joint_speed:
+        k, i = np.unravel_index(int(np.argmax(rates)), rates.shape)
+        raise InputError(
+            f"the motion around the plan turns joint {i} at {joint:.2f} "
+            f"rad/s at t = {trajectory.t[k]:.3f} s, over "
+            f"driver.max_joint_speed = {driver.max_joint_speed:.2f} rad/s; "
+            "lengthen motion.approach_time or slow the plan; nothing was "
+            "sent."
+        )
+    return PlanCheck(
+        duration=float(trajectory.t[-1]),
+        max_tip_speed=float(speed.max()),
+        max_joint_speed=joint,
+        max_force=float(plan.force.max()),
+        lowest_z=float(plan.z.min()),
+        highest_z=float(plan.z.max()),
+    )
+
+
+class ForceMonitor:
+    """Trips when the measured normal force exceeds ``limit`` (N)."""
+
+    def __init__(self, limit: float):
+        self.limit = limit
+        self.tripped = None
+
+    def check(self, force: float, t: float) -> None:
+        """Raise SafetyStop (and remember it) past the limit."""
+        if force > self.limit and self.tripped is None:
+            self.tripped = (
+                f"force limit: {force:.2f} N at t = {t:.3f} s, over "
+                f"driver.force_limit = {self.limit:.2f} N"
+            )
+        if self.tripped is not None:
+            raise SafetyStop(self.tripped)

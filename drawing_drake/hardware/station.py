@@ -1,0 +1,72 @@
+"""The hardware-interface station: the simulated station's ports, served by
+a real UR5e (or the loopback emulator) and a real camera."""
+
+from pydrake.systems.framework import DiagramBuilder
+
+from drawing_drake import frames
+from drawing_drake.hardware.driver import (
+    RtdeSession,
+    Ur5eRtdeInterface,
+    VideoCaptureCamera,
+)
+from drawing_drake.hardware.safety import driver_of
+
+
+def MakeHardwareStation(scenario, session: RtdeSession | None = None):
+    """The hardware Diagram for ``scenario`` (driver ``!Ur5eRtdeDriver``).
+
+    It exports the simulated station's ports (``station.STATION_PORTS``)
+    with the same sizes; the ``world.*`` truth ports exist in simulation
+    only. Nothing connects until ``session.connect()`` (the subsystem
+    ``ur5e_rtde``'s ``session``), so the diagram can be built and checked
+    without a robot.
+    """
+    from drawing_drake import station
+
+    driver = driver_of(scenario)
+    session = session or RtdeSession(driver)
+    holder = scenario.holder
+    X_tool0_T = frames.X_tool0_tcp(
+        scenario.tool.gamma, holder.mount_length, holder.pencil_length
+    )
+    X_WB = scenario.robot.X_WB.GetDeterministicValue()
+    X_WP = scenario.paper.X_WP.GetDeterministicValue()
+    X_BP = X_WB.inverse() @ X_WP
+    normal_B = X_BP.rotation().matrix()[:, 2]
+    builder = DiagramBuilder()
+    arm = builder.AddNamedSystem(
+        "ur5e_rtde",
+        Ur5eRtdeInterface(session, X_tool0_T, normal_B, driver.force_limit),
+    )
+    builder.ExportInput(
+        arm.GetInputPort("position_commanded"), station.POSITION_COMMANDED
+    )
+    builder.ExportOutput(
+        arm.GetOutputPort("position_measured"), station.POSITION_MEASURED
+    )
+    builder.ExportOutput(
+        arm.GetOutputPort("velocity_estimated"), station.VELOCITY_ESTIMATED
+    )
+    builder.ExportOutput(
+        arm.GetOutputPort("tcp_pose"), station.TCP_POSE_MEASURED
+    )
+    builder.ExportOutput(
+        arm.GetOutputPort("tcp_force"), station.TCP_FORCE_MEASURED
+    )
+    camera = builder.AddNamedSystem(
+        "camera",
+        VideoCaptureCamera(
+            driver.camera_device,
+            driver.camera_resolution,
+            driver.camera_exposure,
+        ),
+    )
+    builder.ExportOutput(
+        camera.GetOutputPort("rgb_image"), station.CAMERA_RGB_IMAGE
+    )
+    station.add_tip_estimator(
+        builder, scenario, X_BP, arm, arm.GetOutputPort("tcp_force")
+    )
+    diagram = builder.Build()
+    diagram.set_name("drawing_station_hardware")
+    return diagram

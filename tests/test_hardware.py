@@ -1,0 +1,208 @@
+"""The hardware-interface station: the simulated station's ports, safety
+before and during motion, and strokes over loopback against the emulator
+with ur_rtde's own receiver. Loopback only; no robot."""
+
+import _thread
+import threading
+
+import cv2
+import numpy as np
+import pytest
+
+from drawing_drake import station
+from drawing_drake.canvas import CoverageCanvas
+from drawing_drake.cli import main
+from drawing_drake.errors import InputError
+from drawing_drake.hardware.emulator import EmulatorProcess
+from drawing_drake.hardware.run import run_on_hardware
+from drawing_drake.hardware.safety import check_plan
+from drawing_drake.measurement.markers import MarkerLayout, detect_homography
+from drawing_drake.measurement.photograph import photograph
+from drawing_drake.planning.nominal import nominal_plan
+from drawing_drake.planning.plan import write_plan
+from drawing_drake.runlog import read_run, write_run
+from drawing_drake.scenario import LoadScenario
+from drawing_drake.stroke import line_stroke
+
+pytest.importorskip("rtde_receive")
+
+# The approach is as quick as driver.max_joint_speed (1 rad/s) allows.
+MOTION = (
+    "motion: {approach_time: 3.0, touch_down_time: 0.3, lift_off_time: 0.2}"
+)
+HARDWARE = "models/scenarios/ur5e_hardware.yaml"
+
+
+@pytest.fixture(scope="module")
+def blank_sheet(tmp_path_factory):
+    """A photograph of the blank sheet as the camera 'device', and its
+    calibration."""
+    scenario = LoadScenario()
+    image = photograph(
+        CoverageCanvas([0.0, 0.0, 0.2, 0.15], 2e-5), scenario.camera, seed=0
+    )
+    path = tmp_path_factory.mktemp("camera") / "sheet.png"
+    cv2.imwrite(str(path), image[:, :, ::-1] if image.ndim == 3 else image)
+    return path, detect_homography(image, MarkerLayout())
+
+
+def _scenario(camera="0", extra=""):
+    return LoadScenario(
+        filename=HARDWARE,
+        scenario_text=MOTION
+        + "\ndriver: !Ur5eRtdeDriver {robot_ip: 127.0.0.1, camera_device: "
+        + f"'{camera}'}}\n"
+        + extra,
+    )
+
+
+def _plan(scenario, length=0.03, force=1.5):
+    reference = line_stroke(length=length, start=(0.08, 0.07), width=0.9e-3)
+    plan = nominal_plan(
+        reference, scenario.tool, scenario.planning_model, force=force
+    )
+    return plan, reference
+
+
+def _ports(system):
+    inputs = {
+        system.get_input_port(i).get_name(): system.get_input_port(i).size()
+        for i in range(system.num_input_ports())
+    }
+    outputs = {}
+    for i in range(system.num_output_ports()):
+        port = system.get_output_port(i)
+        if not port.get_name().startswith("world."):
+            outputs[port.get_name()] = (port.get_data_type(), port.size())
+    return inputs, outputs
+
+
+def test_simulated_and_hardware_stations_export_the_same_ports():
+    simulated = station.MakeDrawingStation(LoadScenario())
+    hardware = station.MakeDrawingStation(_scenario())
+    assert _ports(hardware) == _ports(simulated)
+    names = set(_ports(hardware)[0]) | set(_ports(hardware)[1])
+    assert names == set(station.STATION_PORTS)
+
+
+def test_a_plan_outside_the_workspace_is_refused_before_anything_is_sent():
+    scenario = _scenario()
+    plan, _ = _plan(scenario)
+    moved = type(plan)(
+        plan.t,
+        plan.x + 0.3,
+        *(
+            getattr(plan, n)
+            for n in (
+                "y",
+                "z",
+                "psi",
+                "vx",
+                "vy",
+                "vz",
+                "omega_psi",
+                "force",
+                "d",
+                "width",
+            )
+        ),
+    )
+    # No emulator runs: a connection attempt would fail differently.
+    with pytest.raises(InputError, match="leaves the workspace: x = "):
+        run_on_hardware(scenario, moved, None, None)
+    fast = _scenario(extra="")
+    fast.driver.max_tip_speed = 0.01
+    with pytest.raises(InputError, match="over driver.max_tip_speed"):
+        check_plan(plan, fast)
+
+
+def test_dry_run_checks_and_sends_nothing(tmp_path, capsys):
+    scenario = _scenario()
+    plan, _ = _plan(scenario)
+    write_plan(plan, tmp_path / "plan.csv")
+    code = main(
+        ["hardware", "draw", "--scenario", HARDWARE, "--scenario-text", MOTION]
+        + ["--plan", str(tmp_path / "plan.csv"), "--out", str(tmp_path / "r")]
+        + ["--robot-ip", "127.0.0.1", "--dry-run"]
+    )
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "plan checked" in out and "nothing was sent" in out
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_stroke_over_loopback_writes_a_run_log(blank_sheet, tmp_path):
+    camera, H = blank_sheet
+    scenario = _scenario(camera)
+    plan, reference = _plan(scenario)
+    with EmulatorProcess(MOTION):
+        run = run_on_hardware(scenario, plan, reference, H)
+    assert run.stopped == ""
+    write_run(run.log, tmp_path / "run")
+    log = read_run(tmp_path / "run")
+    assert log.info.source == "hardware"
+    assert len(log.measured["t"]) == len(plan)
+    # The emulated arm follows the plan closely, and presses.
+    assert np.max(np.abs(log.measured["x"] - plan.x)) < 2e-3
+    assert np.median(log.measured["force"]) > 0.5
+
+
+def test_a_force_past_the_limit_stops_the_run_and_keeps_the_log(
+    blank_sheet,
+):
+    camera, H = blank_sheet
+    scenario = _scenario(camera, "")
+    scenario.driver.force_limit = 2.5
+    plan, reference = _plan(scenario, length=0.05, force=2.0)
+    # A 0.5 mm bump on the emulated paper, two thirds along the stroke.
+    table = "{surface_height: {bumps: [{center: [0.115, 0.07], radius: 0.004,"
+    table += " height: 0.0005}]}}"
+    with EmulatorProcess(MOTION + f"\nworld: {{effects: {table}}}"):
+        run = run_on_hardware(scenario, plan, reference, H)
+    assert run.stopped.startswith("force limit")
+    assert run.log is not None and "force limit" in run.log.info.notes
+    assert len(run.log.measured["t"]) < len(plan)
+
+
+def test_a_killed_controller_stops_the_run_cleanly(blank_sheet):
+    camera, H = blank_sheet
+    scenario = _scenario(camera)
+    plan, reference = _plan(scenario, length=0.06)
+    with EmulatorProcess(MOTION) as emulator:
+        threading.Timer(1.5, emulator.kill).start()
+        run = run_on_hardware(scenario, plan, reference, H)
+    assert "connection" in run.stopped or "program stopped" in run.stopped
+
+
+def test_ctrl_c_during_a_stroke_stops_the_robot(blank_sheet):
+    import rtde_receive
+
+    camera, H = blank_sheet
+    scenario = _scenario(camera)
+    plan, reference = _plan(scenario, length=0.06)
+    with EmulatorProcess(MOTION):
+        threading.Timer(1.5, _thread.interrupt_main).start()
+        run = run_on_hardware(scenario, plan, reference, H)
+        assert run.stopped == "interrupted (Ctrl-C)"
+        receiver = rtde_receive.RTDEReceiveInterface("127.0.0.1")
+        try:
+            assert receiver.getRuntimeState() == 1  # STOPPED
+        finally:
+            receiver.disconnect()
+
+
+def test_force_calibration_runs_on_the_hardware_scenario(blank_sheet, tmp_path):
+    from drawing_drake.learning.calibration import calibrate_force
+
+    camera, _ = blank_sheet
+    scenario = _scenario(camera)
+    with EmulatorProcess(MOTION + "\nworld: {theta: -2400.0}"):
+        fit = calibrate_force(
+            scenario, tmp_path / "force", places=[(0.08, 0.06), (0.12, 0.09)]
+        )
+    # The emulated paper's stiffness, learned through RTDE.
+    assert fit["theta"] == pytest.approx(-2400.0, rel=0.05)
+    runs = sorted((tmp_path / "force" / "runs").iterdir())
+    assert read_run(runs[0]).info.source == "hardware"
+    with pytest.raises(InputError, match="one robot"):
+        calibrate_force(scenario, tmp_path / "again", jobs=2)
