@@ -441,6 +441,21 @@ def _build_parser() -> argparse.ArgumentParser:
     emulator.add_argument(
         "--rate", type=_finite, default=500.0, help="control rate (Hz)"
     )
+    emulator.add_argument(
+        "--arm",
+        choices=("kinematic", "station"),
+        default="kinematic",
+        help="behind the controller: the UR5e's kinematics with a servo lag "
+        "and the paper's force, or the whole simulated station (graphite "
+        "and camera; needs a fast machine to keep real time)",
+    )
+    emulator.add_argument(
+        "--camera-file",
+        type=Path,
+        default=None,
+        help="with --arm station: write the camera's photograph here (a "
+        "hardware scenario's camera_device) whenever a program ends",
+    )
 
     demo = commands.add_parser(
         "demo",
@@ -910,7 +925,13 @@ def _run_emulator(args) -> int:
         )
 
     try:
-        serve(scenario, rate=args.rate, ready=ready)
+        serve(
+            scenario,
+            rate=args.rate,
+            arm=args.arm,
+            camera_file=args.camera_file,
+            ready=ready,
+        )
     except OSError as error:
         raise InputError(str(error)) from None
     return 0

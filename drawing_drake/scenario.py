@@ -84,7 +84,7 @@ class Ur5eRtdeDriver:
     workspace_height: float = 0.05
     # Largest tip speed (m/s) and joint speed (rad/s) a plan may ask for.
     max_tip_speed: float = 0.1
-    max_joint_speed: float = 1.0
+    max_joint_speed: float = 2.5
     # The camera: an OpenCV VideoCapture device (an index such as "0", a
     # /dev/video path, a URL or an image file), its resolution [width,
     # height] (pixels), and a locked exposure (the device's units), or
@@ -94,6 +94,8 @@ class Ur5eRtdeDriver:
         default_factory=lambda: [3840, 2160]
     )
     camera_exposure: float | None = None
+    # Wait this long (s) after the lift-off before photographing.
+    camera_settle: float = 1.0
 
 
 @dc.dataclass(kw_only=True)
@@ -313,6 +315,7 @@ def validate_rtde_driver(driver: Ur5eRtdeDriver) -> None:
         ("workspace_depth", 0 < driver.workspace_depth <= 0.02, "0-0.02 m"),
         ("workspace_height", 0 < driver.workspace_height <= 0.5, "0-0.5 m"),
         ("max_tip_speed", 0 < driver.max_tip_speed <= 0.5, "in (0, 0.5] m/s"),
+        ("camera_settle", 0 <= driver.camera_settle <= 30, "in [0, 30] s"),
         (
             "max_joint_speed",
             0 < driver.max_joint_speed <= 3.14,

@@ -50,8 +50,8 @@ def _scenario(camera="0", extra=""):
     return LoadScenario(
         filename=HARDWARE,
         scenario_text=MOTION
-        + "\ndriver: !Ur5eRtdeDriver {robot_ip: 127.0.0.1, camera_device: "
-        + f"'{camera}'}}\n"
+        + "\ndriver: !Ur5eRtdeDriver {robot_ip: 127.0.0.1, camera_settle: 0, "
+        + f"camera_device: '{camera}'}}\n"
         + extra,
     )
 
@@ -206,3 +206,45 @@ def test_force_calibration_runs_on_the_hardware_scenario(blank_sheet, tmp_path):
     assert read_run(runs[0]).info.source == "hardware"
     with pytest.raises(InputError, match="one robot"):
         calibrate_force(scenario, tmp_path / "again", jobs=2)
+
+
+def test_the_papers_stroke_drawn_on_the_emulated_station(tmp_path):
+    """End to end over loopback: planned, drawn through the hardware
+    diagram against the emulator with the simulated station behind it,
+    photographed and measured, logged as a simulated run is."""
+    from drawing_drake.experiments.station_run import run_on_station
+    from drawing_drake.planning.ocp import plan_stroke
+    from drawing_drake.stroke import paper_stroke
+
+    camera = tmp_path / "camera.png"
+    scenario = _scenario(camera)
+    scenario.driver.camera_settle = 1.0
+    reference = paper_stroke()
+    plan = plan_stroke(
+        reference,
+        scenario.tool,
+        scenario.planning_model,
+        surface=scenario.surface_map,
+        config=scenario.planner,
+    ).plan
+    with EmulatorProcess(MOTION, arm="station", camera_file=camera):
+        run = run_on_station(scenario, plan, reference)
+    write_run(run.log, tmp_path / "run")
+    log = read_run(tmp_path / "run")
+    assert log.info.source == "hardware"
+    widths = np.asarray(log.widths["width"])
+    assert np.count_nonzero(np.isfinite(widths)) > 0.95 * len(widths)
+    # Iteration 1's estimates, as in simulation: widths within 0.1 mm.
+    error = np.nanmean(np.abs(widths - reference.width))
+    assert error < 0.1e-3
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == sorted(
+        [
+            "run.yaml",
+            "reference.csv",
+            "plan.csv",
+            "measured.csv",
+            "canvas.png",
+            "camera.yaml",
+            "widths.csv",
+        ]
+    )

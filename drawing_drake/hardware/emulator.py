@@ -87,27 +87,7 @@ class EmulatedArm:
         """Advance ``dt`` seconds under the servo protocol's ``inputs``."""
         with self._lock:
             self.time += dt
-            command = inputs.get(servo.COMMAND, servo.HOLD)
-            beat = inputs.get(servo.HEARTBEAT)
-            if beat != self._heartbeat:
-                self._heartbeat, self._quiet = beat, 0.0
-            else:
-                self._quiet += dt
-            if self.program_running and self._quiet > self.watchdog:
-                self.program_running = False
-                self.stop_reason = "watchdog: the host went silent"
-            if self.program_running and command == servo.SERVO:
-                self.target = np.array(
-                    [inputs.get(name, 0.0) for name in servo.TARGET]
-                )
-            if self.program_running and command == servo.STOP:
-                self.program_running = False
-                self.stop_reason = "stopped by the host"
-            if not self.program_running:
-                # stopj: the arm stays where it is.
-                self.target = self.q.copy()
-            if self.safety_mode != SAFETY_MODE_NORMAL:
-                self.target = self.q.copy()
+            self._update_program(dt, inputs)
             error = self.target - self.q
             rate = np.clip(
                 error / max(self.servo_lag, dt),
@@ -121,6 +101,28 @@ class EmulatedArm:
                 self.safety_mode = SAFETY_MODE_PROTECTIVE_STOP
                 self.program_running = False
                 self.stop_reason = "protective stop: force limit"
+
+    def _update_program(self, dt: float, inputs: dict) -> None:
+        """The servo loop's logic: watchdog, commands, stops (locked)."""
+        command = inputs.get(servo.COMMAND, servo.HOLD)
+        beat = inputs.get(servo.HEARTBEAT)
+        if beat != self._heartbeat:
+            self._heartbeat, self._quiet = beat, 0.0
+        else:
+            self._quiet += dt
+        if self.program_running and self._quiet > self.watchdog:
+            self.program_running = False
+            self.stop_reason = "watchdog: the host went silent"
+        if self.program_running and command == servo.SERVO:
+            self.target = np.array(
+                [inputs.get(name, 0.0) for name in servo.TARGET]
+            )
+        if self.program_running and command == servo.STOP:
+            self.program_running = False
+            self.stop_reason = "stopped by the host"
+        if not self.program_running or self.safety_mode != SAFETY_MODE_NORMAL:
+            # stopj: the arm stays where it is.
+            self.target = self.q.copy()
 
     def _paper_force(self) -> float:
         p_PT = (self._X_PB @ self.X_BT()).translation()
@@ -175,6 +177,76 @@ class EmulatedArm:
             self.target = self.q.copy()
 
 
+class StationArm(EmulatedArm):
+    """The simulated station behind the emulator: the MultibodyPlant UR5e
+    with the pencil, the world's paper, wear and graphite, stepped in real
+    time by the control loop. Joint targets go to
+    ``ur5e.position_commanded``; the measured ports come back over RTDE.
+    ``photograph`` is the station's camera image of the sheet.
+    """
+
+    def __init__(self, scenario, **kwargs):
+        super().__init__(scenario, **kwargs)
+        from pydrake.systems.analysis import Simulator
+
+        from drawing_drake import station
+
+        self._station = station.MakeDrawingStation(scenario)
+        self._simulator = Simulator(self._station)
+        self._context = self._simulator.get_mutable_context()
+        plant = self._station.GetSubsystemByName("plant")
+        plant.SetPositions(
+            plant.GetMyMutableContextFromRoot(self._context), self.q
+        )
+        interpolator = self._station.GetSubsystemByName("command_interpolator")
+        interpolator.set_initial_position(
+            interpolator.GetMyMutableContextFromRoot(self._context), self.q
+        )
+        self._command = self._station.GetInputPort(station.POSITION_COMMANDED)
+        self._command.FixValue(self._context, self.q)
+        self._simulator.Initialize()
+        self._wrench = np.zeros(6)
+        self._pose = np.zeros(6)
+        self._names = station
+
+    def step(self, dt: float, inputs: dict) -> None:
+        station = self._names
+        with self._lock:
+            self._update_program(dt, inputs)
+            self._command.FixValue(self._context, self.target)
+            self.time += dt
+            self._simulator.AdvanceTo(self.time)
+
+            def read(name):
+                return self._station.GetOutputPort(name).Eval(self._context)
+
+            self.q = np.array(read(station.POSITION_MEASURED))
+            self.qd = np.array(read(station.VELOCITY_ESTIMATED))
+            self._pose = np.array(read(station.TCP_POSE_MEASURED))
+            self._wrench = np.array(read(station.TCP_FORCE_MEASURED))
+            self.force = float(self._wrench[:3] @ self._normal_B)
+            if self.force > self.protective_stop_force:
+                self.safety_mode = SAFETY_MODE_PROTECTIVE_STOP
+                self.program_running = False
+                self.stop_reason = "protective stop: force limit"
+
+    def outputs(self) -> dict:
+        values = super().outputs()
+        with self._lock:
+            values["actual_TCP_pose"] = list(self._pose)
+            values["actual_TCP_force"] = list(self._wrench)
+            values["ft_raw_wrench"] = list(self._wrench)
+        return values
+
+    def photograph(self) -> np.ndarray:
+        with self._lock:
+            return np.array(
+                self._station.GetOutputPort(self._names.CAMERA_RGB_IMAGE).Eval(
+                    self._context
+                )
+            )
+
+
 def _zero(kind: str):
     if kind.startswith("VECTOR"):
         return [0] * (3 if kind == "VECTOR3D" else 6)
@@ -186,10 +258,18 @@ class UrControllerEmulator:
     ``stop``. ``kill`` drops every connection at once, as a controller that
     loses power or network does."""
 
-    def __init__(self, arm: EmulatedArm, *, host="127.0.0.1", rate=500.0):
+    def __init__(
+        self,
+        arm: EmulatedArm,
+        *,
+        host="127.0.0.1",
+        rate=500.0,
+        camera_file=None,
+    ):
         self.arm = arm
         self.host = host
         self.rate = rate
+        self.camera_file = camera_file
         self.scripts = []
         self.inputs = {}
         self._stop = threading.Event()
@@ -209,6 +289,8 @@ class UrControllerEmulator:
 
     def start(self) -> None:
         self._stop.clear()
+        # The blank sheet, for the camera's calibration.
+        self.write_photograph()
         self._serve(RTDE_PORT, self._rtde_client)
         self._serve(DASHBOARD_PORT, self._dashboard_client)
         for port in SCRIPT_PORTS:
@@ -277,13 +359,32 @@ class UrControllerEmulator:
 
     # --- The arm's clock ---
 
+    def write_photograph(self) -> None:
+        """The camera's view of the sheet, to ``camera_file`` (atomically),
+        when the arm has a camera (``StationArm``)."""
+        if self.camera_file is None or not hasattr(self.arm, "photograph"):
+            return
+        import cv2
+
+        from drawing_drake.files import atomic_write_bytes
+
+        image = self.arm.photograph()
+        ok, png = cv2.imencode(".png", image[:, :, ::-1])
+        atomic_write_bytes(self.camera_file, png.tobytes())
+
     def _control_loop(self) -> None:
         period = 1.0 / self.rate
         deadline = time.perf_counter()
+        running = self.arm.program_running
         while not self._stop.is_set():
             with self._lock:
                 inputs = dict(self.inputs)
             self.arm.step(period, inputs)
+            if running and not self.arm.program_running:
+                # A program ended: the camera sees the stroke.
+                self.write_photograph()
+                deadline = time.perf_counter()
+            running = self.arm.program_running
             deadline += period
             delay = deadline - time.perf_counter()
             if delay > 0:
@@ -495,7 +596,15 @@ def wait_for(condition, timeout: float, what: str) -> None:
 __all__ = ["EmulatedArm", "UrControllerEmulator", "wait_for"]
 
 
-def serve(scenario, *, host="127.0.0.1", rate=500.0, ready=None) -> None:
+def serve(
+    scenario,
+    *,
+    host="127.0.0.1",
+    rate=500.0,
+    arm="kinematic",
+    camera_file=None,
+    ready=None,
+) -> None:
     """Run the emulator until SIGINT or SIGTERM; ``ready()`` is called once
     it listens. It needs its own process: ur_rtde's clients hold Python's
     interpreter lock while they wait for the controller."""
@@ -508,7 +617,10 @@ def serve(scenario, *, host="127.0.0.1", rate=500.0, ready=None) -> None:
 
     signal.signal(signal.SIGTERM, finish)
     signal.signal(signal.SIGINT, finish)
-    with UrControllerEmulator(EmulatedArm(scenario), host=host, rate=rate):
+    robot = StationArm(scenario) if arm == "station" else EmulatedArm(scenario)
+    with UrControllerEmulator(
+        robot, host=host, rate=rate, camera_file=camera_file
+    ):
         if ready is not None:
             ready()
         while not done.wait(0.2):
@@ -520,9 +632,18 @@ class EmulatorProcess:
     benchmarks: ``with EmulatorProcess(scenario_text) as emulator: ...``;
     ``kill()`` ends it at once, as a controller losing power does."""
 
-    def __init__(self, scenario_text: str = "", *, rate: float = 500.0):
+    def __init__(
+        self,
+        scenario_text: str = "",
+        *,
+        rate: float = 500.0,
+        arm: str = "kinematic",
+        camera_file=None,
+    ):
         self.scenario_text = scenario_text
         self.rate = rate
+        self.arm = arm
+        self.camera_file = camera_file
         self.process = None
 
     def __enter__(self):
@@ -539,6 +660,9 @@ class EmulatorProcess:
         ]
         if self.scenario_text:
             command += ["--scenario-text", self.scenario_text]
+        command += ["--arm", self.arm]
+        if self.camera_file is not None:
+            command += ["--camera-file", str(self.camera_file)]
         self.process = subprocess.Popen(
             command,
             stdout=subprocess.PIPE,

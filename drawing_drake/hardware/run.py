@@ -11,6 +11,7 @@ say why it stopped.
 """
 
 import dataclasses as dc
+import time
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -101,6 +102,8 @@ def run_on_hardware(
         session.stop()
     if reached < 2:
         return HardwareRun(None, check, stopped or "no plan sample reached")
+    # The arm has lifted off; let it and the camera settle.
+    time.sleep(driver.camera_settle)
     done = _first(plan, reached)
     ref = _first_reference(reference, reached)
     image = hardware.GetOutputPort(station.CAMERA_RGB_IMAGE).Eval(

@@ -48,8 +48,9 @@ driver: !Ur5eRtdeDriver
   workspace_depth: 0.004      # ...from this far below its surface (m)...
   workspace_height: 0.05      # ...to this far above (m)
   max_tip_speed: 0.1          # fastest tip a plan may ask for (m/s)
-  max_joint_speed: 1.0        # fastest joint the motion may ask for (rad/s)
+  max_joint_speed: 2.5        # fastest joint the motion may ask for (rad/s)
   camera_device: "0"          # OpenCV VideoCapture: index, path, URL or file
   camera_resolution: [3840, 2160]
   camera_exposure: null       # a locked exposure (device units), or null
+  camera_settle: 1.0          # wait after the lift-off before the photo (s)
 seed: 0
