@@ -12,6 +12,7 @@ add ``truth.yaml``, which the diagnosis never reads.
 all. ``read_run`` validates one and says what is missing or malformed.
 """
 
+import copy
 import dataclasses as dc
 from pathlib import Path
 
@@ -38,6 +39,7 @@ from drawing_drake.files import (
 )
 from drawing_drake.measurement.widths import check_homography
 from drawing_drake.planning.plan import Plan, read_plan, write_plan
+from drawing_drake.scenario import HolderConfig, MotionConfig
 from drawing_drake.stroke import (
     ReferenceStroke,
     read_reference,
@@ -85,6 +87,14 @@ class RunInfo:
     seed: int = 0
     # Free-form notes.
     notes: str = ""
+    # Where the station stood, so the run can be replayed (simulated and
+    # hardware runs; absent from elsewhere): the robot base B and the paper
+    # P in W as UR pose vectors [x, y, z, rx, ry, rz] (m, rad), the pencil
+    # holder, and the approach around the plan.
+    robot_X_WB: list[float] | None = None
+    paper_X_WP: list[float] | None = None
+    holder: HolderConfig | None = None
+    motion: MotionConfig | None = None
 
 
 @dc.dataclass
@@ -278,3 +288,38 @@ def _read_homography(path: Path) -> np.ndarray:
 
 def _check_homography(H, source: str) -> None:
     check_homography(H, source, RunLogError)
+
+
+def layout_of(scenario) -> dict:
+    """RunInfo's layout fields for a run on ``scenario``'s station."""
+    from drawing_drake.frames import to_ur_pose
+
+    return {
+        "robot_X_WB": [
+            float(v)
+            for v in to_ur_pose(scenario.robot.X_WB.GetDeterministicValue())
+        ],
+        "paper_X_WP": [
+            float(v)
+            for v in to_ur_pose(scenario.paper.X_WP.GetDeterministicValue())
+        ],
+        "holder": copy.deepcopy(scenario.holder),
+        "motion": copy.deepcopy(scenario.motion),
+    }
+
+
+def apply_layout(scenario, info: RunInfo) -> None:
+    """Set ``scenario``'s station layout to the one ``info`` records (what
+    it does not record is left as it is)."""
+    from pydrake.common.schema import Transform
+
+    from drawing_drake.frames import from_ur_pose
+
+    if info.robot_X_WB is not None:
+        scenario.robot.X_WB = Transform(from_ur_pose(info.robot_X_WB))
+    if info.paper_X_WP is not None:
+        scenario.paper.X_WP = Transform(from_ur_pose(info.paper_X_WP))
+    if info.holder is not None:
+        scenario.holder = copy.deepcopy(info.holder)
+    if info.motion is not None:
+        scenario.motion = copy.deepcopy(info.motion)

@@ -126,11 +126,15 @@ def _replay_job(job):
 
 
 def nominal_scenario(run, theta: float, theta0: float, K_d: float):
-    """The nominal simulated world for ``run``'s tool: no effects, no
-    sensor noise, the fitted force map and wear."""
+    """The nominal simulated world for ``run``'s tool and station layout
+    (the default one when the log records none): no effects, no sensor
+    noise, the fitted force map and wear."""
+    from drawing_drake.runlog import apply_layout
     from drawing_drake.scenario import Scenario
 
     scenario = Scenario()
+    if run.info is not None:
+        apply_layout(scenario, run.info)
     scenario.tool = copy.deepcopy(run.tool)
     scenario.world.theta = theta
     scenario.world.theta0 = theta0

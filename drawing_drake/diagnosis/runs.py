@@ -46,6 +46,8 @@ class DiagnosisRun:
       width: the camera's width at each sample (m), NaN where none.
       pixel_size: the camera's pixel on the paper at the image centre (m),
         from ``camera.yaml``.
+      info: the run's ``run.yaml`` (its station layout, when it has one,
+        sets up the replay).
     """
 
     name: str
@@ -60,6 +62,7 @@ class DiagnosisRun:
     force: np.ndarray
     width: np.ndarray
     pixel_size: float
+    info: object = None
 
     @property
     def dt(self) -> float:
@@ -163,6 +166,7 @@ def _load(directory: Path) -> DiagnosisRun:
         force=force,
         width=width,
         pixel_size=_pixel_size(log.H_paper_from_image, log.canvas.shape),
+        info=log.info,
     )
 
 

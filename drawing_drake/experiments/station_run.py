@@ -29,7 +29,7 @@ from drawing_drake.planning.motion import (
     plan_to_joint_trajectory,
 )
 from drawing_drake.planning.plan import Plan
-from drawing_drake.runlog import RunInfo, RunLog
+from drawing_drake.runlog import RunInfo, RunLog, layout_of
 from drawing_drake.scenario import Scenario, Ur5eRtdeDriver
 from drawing_drake.stroke import ReferenceStroke
 from drawing_drake.systems.camera import WidthMeasurement
@@ -119,6 +119,7 @@ def run_on_station(
         iteration=iteration,
         seed=scenario.seed,
         notes=notes,
+        **layout_of(scenario),
     )
     log = RunLog(
         info=info,

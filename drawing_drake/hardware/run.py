@@ -27,7 +27,7 @@ from drawing_drake.hardware.station import MakeHardwareStation
 from drawing_drake.measurement.widths import measure_widths
 from drawing_drake.planning.motion import plan_to_joint_trajectory
 from drawing_drake.planning.plan import Plan
-from drawing_drake.runlog import RunInfo, RunLog
+from drawing_drake.runlog import RunInfo, RunLog, layout_of
 from drawing_drake.stroke import ReferenceStroke
 
 
@@ -124,6 +124,7 @@ def run_on_hardware(
         iteration=iteration,
         seed=scenario.seed,
         notes=f"stopped: {stopped}" if stopped else "",
+        **layout_of(scenario),
     )
     log = RunLog(
         info=info,
