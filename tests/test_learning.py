@@ -99,3 +99,21 @@ def test_paper_experiment_writes_its_results(tmp_path):
     lines = (out / "errors.csv").read_text().splitlines()
     assert lines[0] == "gamma_deg,iteration,V,mae_mm" and len(lines) == 5
     assert "better at every iteration" in (out / "summary.md").read_text()
+
+
+def test_a_diverging_iteration_is_warned_with_its_numbers(monkeypatch, caplog):
+    from drawing_drake.learning import iterate
+
+    errors = iter([1.0e-3, 3.0e-3])
+
+    def rising(widths, reference_widths):
+        return {"V_m": next(errors), "mae_m": 0.0}
+
+    monkeypatch.setattr(iterate, "error_metric", rising)
+    scenario = LoadScenario(
+        filename="models/scenarios/paper_gamma50.yaml", scenario_text=FAST
+    )
+    stroke = line_stroke(length=0.03, start=(0.06, 0.05), width=1.0e-3)
+    with caplog.at_level("WARNING"):
+        learn_iteratively(scenario, stroke, 2)
+    assert "iteration 2 diverges: V = 3 mm after 1 mm" in caplog.text

@@ -31,7 +31,7 @@ PHOTO_ITERATIONS = (1, 2, 5, 10)
 
 
 def _run_configuration(job):
-    gamma_deg, filename, iterations, scenario_text, run_dir = job
+    gamma_deg, filename, iterations, scenario_text, run_dir, bar = job
     scenario = LoadScenario(
         filename=SCENARIOS / filename, scenario_text=scenario_text
     )
@@ -41,6 +41,8 @@ def _run_configuration(job):
         iterations,
         out_dir=run_dir,
         keep_photos=[i for i in PHOTO_ITERATIONS if i <= iterations],
+        progress=f"gamma {gamma_deg:>2} deg" if bar is not None else None,
+        progress_position=bar or 0,
     )
     return gamma_deg, records
 
@@ -59,9 +61,17 @@ def run_paper_experiment(
     ``jobs`` processes here, or the Dask ``scheduler``, run the two
     configurations (see ``experiments.runner``)."""
     with AtomicDirectory(out_dir) as staging:
+        _refuse_parallel_hardware(scenario_text, jobs, scheduler)
         work = [
-            (g, f, iterations, scenario_text, str(staging / f"runs/gamma{g}"))
-            for g, f in CONFIGURATIONS
+            (
+                g,
+                f,
+                iterations,
+                scenario_text,
+                str(staging / f"runs/gamma{g}"),
+                k if progress and scheduler is None else None,
+            )
+            for k, (g, f) in enumerate(CONFIGURATIONS)
         ]
         results = dict(
             run_all(
@@ -69,12 +79,27 @@ def run_paper_experiment(
                 work,
                 jobs=jobs,
                 scheduler=scheduler,
-                progress=progress,
-                description="configurations",
+                progress=False,
             )
         )
         _write_results(staging, results)
     return {g: [r.V for r in records] for g, records in results.items()}
+
+
+def _refuse_parallel_hardware(scenario_text, jobs, scheduler) -> None:
+    from drawing_drake.errors import InputError
+    from drawing_drake.scenario import Ur5eRtdeDriver
+
+    scenario = LoadScenario(
+        filename=SCENARIOS / CONFIGURATIONS[0][1], scenario_text=scenario_text
+    )
+    if isinstance(scenario.driver, Ur5eRtdeDriver) and (
+        jobs != 1 or scheduler is not None
+    ):
+        raise InputError(
+            "one robot draws one stroke at a time: give --jobs 1 and no "
+            "--scheduler with a !Ur5eRtdeDriver scenario."
+        )
 
 
 def _write_results(staging: Path, results) -> None:

@@ -61,6 +61,8 @@ def learn_iteratively(
     out_dir=None,
     resharpen: bool = True,
     keep_photos=(),
+    progress: str | None = None,
+    progress_position: int = 0,
 ) -> list[IterationRecord]:
     """Run ``iterations`` plan-draw-measure-learn cycles; see the module.
 
@@ -68,6 +70,9 @@ def learn_iteratively(
       out_dir: where to write each iteration's run log (iteration_NN), or
         None.
       keep_photos: iteration numbers whose photograph the records keep.
+      progress: a label for a progress bar over the iterations (shown on
+        an interactive terminal), or None for none; ``progress_position``
+        is its line, for several at once.
     """
     if not (isinstance(iterations, int) and iterations >= 1):
         raise InputError(
@@ -82,6 +87,7 @@ def learn_iteratively(
     records = []
     span = 1.5 * 2 * float(np.max(reference.width))
     edges = excluded_near_features(reference, span)
+    bar = _bar(progress, iterations, progress_position)
     for j in range(1, iterations + 1):
         config = copy.deepcopy(scenario.planner)
         config.on_unreachable = "warn"
@@ -158,7 +164,22 @@ def learn_iteratively(
             worn = float(run.true_tip_state[-1, 0]) - scenario.tool.d0
             world.effects.tip_offset = TipOffset(offset=worn)
             tool_estimate.d0 = float(plan.d[-1])
+        if bar is not None:
+            bar.set_postfix_str(f"V {metric['V_m'] * 1e3:.2f} mm")
+            bar.update()
+    if bar is not None:
+        bar.close()
     return records
+
+
+def _bar(label, total, position):
+    import sys
+
+    if label is None or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=label, unit="iteration", position=position)
 
 
 def _learn(run: StationRun, scenario, penetration, force, strokes, edges):
