@@ -186,6 +186,21 @@ def replay_pose(scenario: Scenario, plan: Plan) -> np.ndarray:
     return measured_rows(scenario, plan, drive["pose"], drive["wrench"])
 
 
+def connect_commands(builder, trajectory, drawing_station) -> None:
+    """Feed ``trajectory``'s joints, first-order held, to the station's
+    ``ur5e.position_commanded``."""
+    source = builder.AddNamedSystem(
+        "commands",
+        TrajectorySource(
+            PiecewisePolynomial.FirstOrderHold(trajectory.t, trajectory.q.T)
+        ),
+    )
+    builder.Connect(
+        source.get_output_port(),
+        drawing_station.GetInputPort(station.POSITION_COMMANDED),
+    )
+
+
 def _drive(scenario, plan, reference, H, meshcat) -> dict:
     """Simulate the station through ``plan``; with a ``reference`` and its
     camera calibration ``H``, photograph and measure the widths too."""
@@ -203,16 +218,7 @@ def _drive(scenario, plan, reference, H, meshcat) -> dict:
             drawing_station.GetOutputPort(station.CAMERA_RGB_IMAGE),
             measurement.GetInputPort("rgb_image"),
         )
-    source = builder.AddNamedSystem(
-        "commands",
-        TrajectorySource(
-            PiecewisePolynomial.FirstOrderHold(trajectory.t, trajectory.q.T)
-        ),
-    )
-    builder.Connect(
-        source.get_output_port(),
-        drawing_station.GetInputPort(station.POSITION_COMMANDED),
-    )
+    connect_commands(builder, trajectory, drawing_station)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()

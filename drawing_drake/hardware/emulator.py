@@ -26,6 +26,7 @@ import time
 import numpy as np
 
 from drawing_drake import frames, world
+from drawing_drake.hardware import clock
 from drawing_drake.hardware import rtde_protocol as rtde
 from drawing_drake.hardware import servo_protocol as servo
 from drawing_drake.planning import ur5e_kinematics as kinematics
@@ -374,23 +375,20 @@ class UrControllerEmulator:
 
     def _control_loop(self) -> None:
         period = 1.0 / self.rate
-        deadline = time.perf_counter()
-        running = self.arm.program_running
-        while not self._stop.is_set():
+        running = [self.arm.program_running]
+
+        def step():
             with self._lock:
                 inputs = dict(self.inputs)
             self.arm.step(period, inputs)
-            if running and not self.arm.program_running:
+            ended = running[0] and not self.arm.program_running
+            running[0] = self.arm.program_running
+            if ended:
                 # A program ended: the camera sees the stroke.
                 self.write_photograph()
-                deadline = time.perf_counter()
-            running = self.arm.program_running
-            deadline += period
-            delay = deadline - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
-            else:
-                deadline = time.perf_counter()
+            return ended
+
+        clock.every(period, step, lambda: not self._stop.is_set())
 
     # --- RTDE ---
 
@@ -460,25 +458,25 @@ class UrControllerEmulator:
                 (recipe, names, types, rtde.recipe_struct(types), hz)
             )
         period = 1.0 / max(r[4] for r in recipes)
-        deadline = time.perf_counter()
+
+        def step():
+            values = self.arm.outputs()
+            with self._lock:
+                registers = dict(self.inputs)
+            for recipe, names, types, layout, _ in recipes:
+                row = [
+                    values.get(n, registers.get(n, _zero(t)))
+                    for n, t in zip(names, types, strict=True)
+                ]
+                data = layout.pack(*rtde.flatten(row, types))
+                send(rtde.DATA_PACKAGE, bytes([recipe]) + data)
+
         try:
-            while streaming.is_set() and not self._stop.is_set():
-                values = self.arm.outputs()
-                with self._lock:
-                    registers = dict(self.inputs)
-                for recipe, names, types, layout, _ in recipes:
-                    row = [
-                        values.get(n, registers.get(n, _zero(t)))
-                        for n, t in zip(names, types, strict=True)
-                    ]
-                    data = layout.pack(*rtde.flatten(row, types))
-                    send(rtde.DATA_PACKAGE, bytes([recipe]) + data)
-                deadline += period
-                delay = deadline - time.perf_counter()
-                if delay > 0:
-                    time.sleep(delay)
-                else:
-                    deadline = time.perf_counter()
+            clock.every(
+                period,
+                step,
+                lambda: streaming.is_set() and not self._stop.is_set(),
+            )
         except OSError:
             return
 

@@ -12,6 +12,7 @@ import struct
 import threading
 import time
 
+from drawing_drake.hardware import clock
 from drawing_drake.hardware import rtde_protocol as rtde
 from drawing_drake.hardware import servo_protocol as servo
 
@@ -93,19 +94,12 @@ class RtdeWriter:
 
     def start(self, rate: float) -> None:
         """Stream at ``rate`` Hz on a thread until ``close``."""
-        period = 1.0 / rate
 
         def loop():
-            deadline = time.perf_counter()
             try:
-                while not self._stop.is_set():
-                    self.send()
-                    deadline += period
-                    delay = deadline - time.perf_counter()
-                    if delay > 0:
-                        time.sleep(delay)
-                    else:
-                        deadline = time.perf_counter()
+                clock.every(
+                    1.0 / rate, self.send, lambda: not self._stop.is_set()
+                )
             except OSError as error:
                 self.error = error
 

@@ -16,11 +16,12 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
 
 from drawing_drake import station
-from drawing_drake.experiments.station_run import measured_rows
+from drawing_drake.experiments.station_run import (
+    connect_commands,
+    measured_rows,
+)
 from drawing_drake.hardware.driver import RtdeSession
 from drawing_drake.hardware.safety import SafetyStop, check_plan, driver_of
 from drawing_drake.hardware.station import MakeHardwareStation
@@ -61,16 +62,7 @@ def run_on_hardware(
     hardware = builder.AddNamedSystem(
         "station", MakeHardwareStation(scenario, session)
     )
-    source = builder.AddNamedSystem(
-        "commands",
-        TrajectorySource(
-            PiecewisePolynomial.FirstOrderHold(trajectory.t, trajectory.q.T)
-        ),
-    )
-    builder.Connect(
-        source.get_output_port(),
-        hardware.GetInputPort(station.POSITION_COMMANDED),
-    )
+    connect_commands(builder, trajectory, hardware)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     simulator.set_target_realtime_rate(1.0)
