@@ -450,6 +450,13 @@ def _build_parser() -> argparse.ArgumentParser:
         "and camera; needs a fast machine to keep real time)",
     )
     emulator.add_argument(
+        "--protective-stop-force",
+        type=_finite,
+        default=150.0,
+        help="normal force (N) at which the emulated controller "
+        "protective-stops (a UR5e's default limit is 150 N)",
+    )
+    emulator.add_argument(
         "--camera-file",
         type=Path,
         default=None,
@@ -930,6 +937,7 @@ def _run_emulator(args) -> int:
             rate=args.rate,
             arm=args.arm,
             camera_file=args.camera_file,
+            protective_stop_force=args.protective_stop_force,
             ready=ready,
         )
     except OSError as error:

@@ -9,9 +9,13 @@ Two ways of streaming the same packages, in the same run:
 - the peer: one send per 2 ms periodic event of a Drake Simulator running
   at realtime rate 1, as a driver that sends from the diagram would.
 
-Both run while ur_rtde's ``RTDEReceiveInterface`` reads the robot, whose
-own receive rate is printed too. Goal: 500 Hz with the p99 period under
-4 ms.
+Both run while ur_rtde's ``RTDEReceiveInterface`` reads the robot. Then
+the force limit's reaction: a stroke over a bump on the emulated paper,
+with the driver's ``force_limit`` under the bump's force, and how many
+control periods passed on the controller between the force passing the
+limit and the program stopping (the emulator's own trace). Goals: 500 Hz
+with the p99 period under 4 ms; the force-limit stop within two control
+periods.
 
     .venv/bin/python scripts/bench_hardware.py [--seconds 5]
 """
@@ -81,6 +85,71 @@ def from_drake(seconds: float) -> dict:
     return periods(times)
 
 
+def _dashboard(command: str) -> str:
+    """One dashboard command's reply (an emulator extension here)."""
+    import socket
+
+    with socket.create_connection(("127.0.0.1", 29999), 2.0) as connection:
+        stream = connection.makefile("rw")
+        stream.readline()  # The welcome.
+        stream.write(command + "\n")
+        stream.flush()
+        return stream.readline().strip()
+
+
+def force_stop_periods(period: float) -> tuple[float, str]:
+    """Control periods from the force passing the limit to the stop, as
+    the emulated controller saw them, and its report."""
+    import re
+    import tempfile
+
+    import cv2
+
+    from drawing_drake.canvas import CoverageCanvas
+    from drawing_drake.hardware.run import run_on_hardware
+    from drawing_drake.measurement.markers import (
+        MarkerLayout,
+        detect_homography,
+    )
+    from drawing_drake.measurement.photograph import photograph
+    from drawing_drake.planning.nominal import nominal_plan
+    from drawing_drake.scenario import LoadScenario
+    from drawing_drake.stroke import line_stroke
+
+    motion = "motion: {approach_time: 3.0, touch_down_time: 0.3}"
+    limit = 2.5
+    bump = (
+        "world: {effects: {surface_height: {bumps: [{center: [0.115, 0.07],"
+        " radius: 0.004, height: 0.0005}]}}}"
+    )
+    with tempfile.TemporaryDirectory() as scratch:
+        sheet = f"{scratch}/sheet.png"
+        scenario = LoadScenario(
+            filename="models/scenarios/ur5e_hardware.yaml",
+            scenario_text=f"{motion}\ndriver: !Ur5eRtdeDriver {{robot_ip: "
+            f"127.0.0.1, force_limit: {limit}, camera_settle: 0, "
+            f"camera_device: '{sheet}'}}",
+        )
+        image = photograph(
+            CoverageCanvas([0.0, 0.0, 0.2, 0.15], 2e-5), scenario.camera
+        )
+        cv2.imwrite(sheet, image[:, :, ::-1])
+        H = detect_homography(image, MarkerLayout())
+        reference = line_stroke(length=0.05, start=(0.08, 0.07))
+        plan = nominal_plan(
+            reference, scenario.tool, scenario.planning_model, force=2.0
+        )
+        with EmulatorProcess(f"{motion}\n{bump}", rate=RATE):
+            run = run_on_hardware(scenario, plan, reference, H)
+            report = _dashboard(f"drawing-drake stop report {limit}")
+    report = f"host: {run.stopped}; controller: {report.strip()}"
+    match = re.search(r"stop at t=([0-9.]+).*since t=([0-9.]+)", report)
+    if not match:
+        return float("nan"), report
+    stop, since = float(match.group(1)), float(match.group(2))
+    return (stop - since) / period, report
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seconds", type=float, default=5.0)
@@ -115,6 +184,13 @@ def main() -> int:
     print(
         f"goal: {RATE:.0f} Hz with p99 under 4 ms: {verdict}"
         f"; the emulated controller ran {robot_seconds:.1f} s of robot time"
+    )
+    periods_to_stop, report = force_stop_periods(1.0 / RATE)
+    print(report)
+    verdict = "met" if periods_to_stop <= 2 else "NOT met"
+    print(
+        f"force-limit stop: {periods_to_stop:.1f} control periods after the "
+        f"force passed the limit; goal within 2: {verdict}"
     )
     return 0
 

@@ -248,3 +248,13 @@ def test_the_papers_stroke_drawn_on_the_emulated_station(tmp_path):
             "widths.csv",
         ]
     )
+
+
+def test_a_protective_stop_stops_the_run(blank_sheet):
+    camera, H = blank_sheet
+    scenario = _scenario(camera)
+    plan, reference = _plan(scenario, length=0.05, force=2.0)
+    # This controller protective-stops at 1 N, below what the plan presses.
+    with EmulatorProcess(MOTION, protective_stop_force=1.0):
+        run = run_on_hardware(scenario, plan, reference, H)
+    assert run.stopped == "the controller is in a protective stop"

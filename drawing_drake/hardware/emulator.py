@@ -18,6 +18,7 @@ the world's paper pushing back on the tip, its force law and surface
 (``drawing_drake.world``). It steps at the control rate on its own thread.
 """
 
+import collections
 import socket
 import struct
 import threading
@@ -73,6 +74,9 @@ class EmulatedArm:
         self.time = 0.0
         self._heartbeat = None
         self._quiet = 0.0
+        self.stop_time = None
+        # (time, normal force) of the last 2000 control steps.
+        self.trace = collections.deque(maxlen=2000)
         self._lock = threading.Lock()
 
     def X_BT(self, q=None):
@@ -111,6 +115,8 @@ class EmulatedArm:
             self._heartbeat, self._quiet = beat, 0.0
         else:
             self._quiet += dt
+        self.trace.append((self.time, self.force))
+        was_running = self.program_running
         if self.program_running and self._quiet > self.watchdog:
             self.program_running = False
             self.stop_reason = "watchdog: the host went silent"
@@ -121,9 +127,34 @@ class EmulatedArm:
         if self.program_running and command == servo.STOP:
             self.program_running = False
             self.stop_reason = "stopped by the host"
+        if was_running and not self.program_running:
+            self.stop_time = self.time
         if not self.program_running or self.safety_mode != SAFETY_MODE_NORMAL:
             # stopj: the arm stays where it is.
             self.target = self.q.copy()
+
+    def stop_report(self, limit: float) -> str:
+        """When the last program stopped, and since when before that the
+        normal force had been over ``limit`` (N)."""
+        with self._lock:
+            trace = list(self.trace)
+            stop, reason = self.stop_time, self.stop_reason
+        if stop is None:
+            return "no stop"
+        since = None
+        for t, force in trace:
+            if t > stop:
+                break
+            if force > limit:
+                since = t if since is None else since
+            else:
+                since = None
+        if since is None:
+            return f"stop at t={stop:.4f} s ({reason}); force under {limit} N"
+        return (
+            f"stop at t={stop:.4f} s ({reason}); force over {limit} N since "
+            f"t={since:.4f} s"
+        )
 
     def _paper_force(self) -> float:
         p_PT = (self._X_PB @ self.X_BT()).translation()
@@ -532,6 +563,13 @@ class UrControllerEmulator:
         if command == "unlock protective stop":
             arm.unlock_protective_stop()
             return "Protective stop releasing"
+        if command.startswith("drawing-drake stop report "):
+            # An emulator extension (no UR controller has it).
+            try:
+                limit = float(command.split()[-1])
+            except ValueError:
+                return f"could not understand: '{command}'"
+            return arm.stop_report(limit)
         if command.startswith("load "):
             return f"Loading program: {command[5:]}"
         return replies.get(command, f"could not understand: '{command}'")
@@ -601,6 +639,7 @@ def serve(
     rate=500.0,
     arm="kinematic",
     camera_file=None,
+    protective_stop_force=150.0,
     ready=None,
 ) -> None:
     """Run the emulator until SIGINT or SIGTERM; ``ready()`` is called once
@@ -615,7 +654,8 @@ def serve(
 
     signal.signal(signal.SIGTERM, finish)
     signal.signal(signal.SIGINT, finish)
-    robot = StationArm(scenario) if arm == "station" else EmulatedArm(scenario)
+    kind = StationArm if arm == "station" else EmulatedArm
+    robot = kind(scenario, protective_stop_force=protective_stop_force)
     with UrControllerEmulator(
         robot, host=host, rate=rate, camera_file=camera_file
     ):
@@ -637,11 +677,13 @@ class EmulatorProcess:
         rate: float = 500.0,
         arm: str = "kinematic",
         camera_file=None,
+        protective_stop_force: float = 150.0,
     ):
         self.scenario_text = scenario_text
         self.rate = rate
         self.arm = arm
         self.camera_file = camera_file
+        self.protective_stop_force = protective_stop_force
         self.process = None
 
     def __enter__(self):
@@ -659,6 +701,7 @@ class EmulatorProcess:
         if self.scenario_text:
             command += ["--scenario-text", self.scenario_text]
         command += ["--arm", self.arm]
+        command += ["--protective-stop-force", str(self.protective_stop_force)]
         if self.camera_file is not None:
             command += ["--camera-file", str(self.camera_file)]
         self.process = subprocess.Popen(
