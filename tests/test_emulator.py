@@ -127,3 +127,26 @@ def test_the_servo_protocol_moves_the_arm_and_the_watchdog_stops_it(
         writer.close()
     finally:
         receiver.disconnect()
+
+
+def test_ur_rtde_control_interface_drives_the_emulated_arm(controller):
+    rtde_control = pytest.importorskip("rtde_control")
+    control = rtde_control.RTDEControlInterface("127.0.0.1")
+    receiver = _receiver()
+    try:
+        assert control.isConnected() and control.isProgramRunning()
+        target = list(np.array(HOME) + [0.04, -0.02, 0.03, 0.0, 0.01, 0.0])
+        for _ in range(400):
+            start = control.initPeriod()
+            control.servoJ(target, 0.0, 0.0, 0.002, 0.1, 300)
+            control.waitPeriod(start)
+        np.testing.assert_allclose(receiver.getActualQ(), target, atol=1e-6)
+        control.servoStop()
+        # moveJ returns when the arm is there.
+        control.moveJ(list(HOME), 1.0, 1.0)
+        np.testing.assert_allclose(receiver.getActualQ(), HOME, atol=1e-4)
+        control.stopScript()
+        _wait(lambda: receiver.getRuntimeState() == 1, 1.0, "the script ends")
+    finally:
+        control.disconnect()
+        receiver.disconnect()

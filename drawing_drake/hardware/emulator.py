@@ -9,9 +9,14 @@ What the real clients meet, as far as ur_rtde's clients need it:
 - the dashboard server on 29999: the text commands a lab's script sends
   (robotmode, programState, power on, brake release, play, stop, ...);
 - the script ports 30001-30003: a URScript program sent there is kept
-  (``scripts``) and, when it is this project's servo loop, run: the arm
-  then follows the servo protocol's registers
-  (``drawing_drake.hardware.servo_protocol``).
+  (``scripts``). This project's servo loop is run: the arm then follows
+  the servo protocol's registers (``drawing_drake.hardware.servo_protocol``).
+  So is ur_rtde's own control script, which ``RTDEControlInterface``
+  uploads: its command protocol (the command in input_int_register_0,
+  arguments in the input double registers, ready 1 and done 2 in
+  output_int_register_0) is interpreted for servoJ, moveJ (done when the
+  arm is there), servoStop and stopScript; its other commands are
+  acknowledged and not carried out.
 
 The arm (``EmulatedArm``) is the UR5e's kinematics with a servo lag, and
 the world's paper pushing back on the tip, its force law and surface
@@ -75,6 +80,10 @@ class EmulatedArm:
         self._heartbeat = None
         self._quiet = 0.0
         self.stop_time = None
+        # Which program drives the arm: this project's servo loop
+        # ("servo") or ur_rtde's control script ("ur_rtde", interpreted by
+        # the controller, which sets ``target``).
+        self.protocol = "servo"
         # (time, normal force) of the last 2000 control steps.
         self.trace = collections.deque(maxlen=2000)
         self._lock = threading.Lock()
@@ -109,6 +118,11 @@ class EmulatedArm:
 
     def _update_program(self, dt: float, inputs: dict) -> None:
         """The servo loop's logic: watchdog, commands, stops (locked)."""
+        if self.protocol != "servo":
+            self.trace.append((self.time, self.force))
+            if not self.program_running:
+                self.target = self.q.copy()
+            return
         command = inputs.get(servo.COMMAND, servo.HOLD)
         beat = inputs.get(servo.HEARTBEAT)
         if beat != self._heartbeat:
@@ -304,6 +318,10 @@ class UrControllerEmulator:
         self.camera_file = camera_file
         self.scripts = []
         self.inputs = {}
+        # Output registers a running script has written.
+        self.registers = {}
+        self._executing = False
+        self._awaiting_move = False
         self._stop = threading.Event()
         self._threads = []
         self._servers = []
@@ -411,6 +429,8 @@ class UrControllerEmulator:
         def step():
             with self._lock:
                 inputs = dict(self.inputs)
+            if self.arm.protocol == "ur_rtde" and self.arm.program_running:
+                self._ur_rtde_step(inputs)
             self.arm.step(period, inputs)
             ended = running[0] and not self.arm.program_running
             running[0] = self.arm.program_running
@@ -493,7 +513,7 @@ class UrControllerEmulator:
         def step():
             values = self.arm.outputs()
             with self._lock:
-                registers = dict(self.inputs)
+                registers = {**self.inputs, **self.registers}
             for recipe, names, types, layout, _ in recipes:
                 row = [
                     values.get(n, registers.get(n, _zero(t)))
@@ -591,11 +611,77 @@ class UrControllerEmulator:
         if text:
             self._run_script(text.decode("utf-8", "replace"))
 
+    #: ur_rtde's realtime commands: processed every cycle, then ready.
+    UR_RTDE_REALTIME = {6, 9, 10, 11, 24, 25, 26, 27, 38, 58, 66, 67, 68, 69}
+    UR_RTDE_SERVOJ, UR_RTDE_SERVO_STOP, UR_RTDE_STOP_SCRIPT = 11, 16, 255
+    UR_RTDE_MOVEJ = 1
+
+    def _ur_rtde_step(self, inputs: dict) -> None:
+        """ur_rtde's control script, interpreted: the command in
+        input_int_register_0, its arguments in the input double registers,
+        readiness (1) and done (2) in output_int_register_0. servoJ, moveJ,
+        servoStop, stopScript are carried out; other commands are
+        acknowledged and ignored."""
+        cmd = int(inputs.get("input_int_register_0", 0))
+        arm = self.arm
+
+        def doubles(first, count):
+            return [
+                float(inputs.get(f"input_double_register_{i}", 0.0))
+                for i in range(first, first + count)
+            ]
+
+        ready = {"output_int_register_0": 1}
+        if cmd == 0:
+            self._executing = False
+            self.registers.update(ready)
+            return
+        if cmd in self.UR_RTDE_REALTIME:
+            if cmd == self.UR_RTDE_SERVOJ:
+                with arm._lock:
+                    arm.target = np.array(doubles(0, 6))
+            self.registers.update(ready)
+            return
+        if self._executing:
+            if self._awaiting_move:
+                with arm._lock:
+                    reached = np.max(np.abs(arm.target - arm.q)) < 1e-5
+                if reached:
+                    # moveJ blocks until the arm is there.
+                    self._awaiting_move = False
+                    self.registers["output_int_register_0"] = 2
+            return
+        self._executing = True
+        with arm._lock:
+            if cmd == self.UR_RTDE_MOVEJ:
+                arm.target = np.array(doubles(0, 6))
+                self._awaiting_move = True
+                return
+            elif cmd == self.UR_RTDE_SERVO_STOP:
+                arm.target = arm.q.copy()
+            elif cmd == self.UR_RTDE_STOP_SCRIPT:
+                arm.program_running = False
+                arm.stop_reason = "stopScript from ur_rtde"
+                arm.stop_time = arm.time
+                return
+        self.registers["output_int_register_0"] = 2
+
     def _run_script(self, text: str) -> None:
         import re
 
         self.scripts.append(text)
+        if "RTDE Control Script" in text:
+            # ur_rtde's RTDEControlInterface uploaded its own script.
+            with self._lock:
+                self.registers = {"output_int_register_0": 1}
+                self._executing = False
+                self.arm.protocol = "ur_rtde"
+                self.arm.stop_reason = ""
+                self.arm.target = self.arm.q.copy()
+            self.arm.program_running = True
+            return
         if "drawing_drake_servo" in text:
+            self.arm.protocol = "servo"
             watchdog = re.search(r"if quiet > ([0-9.eE+-]+):", text)
             with self._lock:
                 self.inputs[servo.COMMAND] = servo.HOLD
