@@ -363,7 +363,20 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     _add_parallel_options(paper_experiment)
     paper_experiment.add_argument(
+        "--scenario",
+        type=Path,
+        default=None,
+        help="a scenario over both configurations' own (e.g. a hardware "
+        "one); each keeps its gamma",
+    )
+    paper_experiment.add_argument(
         "--scenario-text", default=None, help="YAML overriding both scenarios"
+    )
+    paper_experiment.add_argument(
+        "--gamma",
+        choices=("0", "50", "both"),
+        default="both",
+        help="which configurations to run (deg); one at a time on a robot",
     )
 
     diagnose = commands.add_parser(
@@ -806,6 +819,8 @@ def _run_experiment(args) -> int:
         scheduler=args.scheduler,
         progress=not args.quiet,
         scenario_text=args.scenario_text,
+        scenario_file=args.scenario,
+        gammas=("0", "50") if args.gamma == "both" else (args.gamma,),
     )
     for gamma, values in errors.items():
         shown = ", ".join(f"{v * 1e3:.1f}" for v in values)

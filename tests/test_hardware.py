@@ -258,3 +258,35 @@ def test_a_protective_stop_stops_the_run(blank_sheet):
     with EmulatorProcess(MOTION, protective_stop_force=1.0):
         run = run_on_hardware(scenario, plan, reference, H)
     assert run.stopped == "the controller is in a protective stop"
+
+
+def test_the_paper_experiment_runs_one_gamma_on_the_hardware_scenario(
+    tmp_path, capsys
+):
+    camera = tmp_path / "camera.png"
+    driver = (
+        "driver: !Ur5eRtdeDriver {robot_ip: 127.0.0.1, camera_settle: 1.0, "
+        f"camera_device: '{camera}'}}"
+    )
+    command = ["experiment", "paper", "--scenario", HARDWARE]
+    command += ["--scenario-text", MOTION + "\n" + driver]
+    with pytest.raises(InputError, match="one pencil holder at a time"):
+        from drawing_drake.experiments.paper import run_paper_experiment
+
+        run_paper_experiment(
+            tmp_path / "both",
+            scenario_file=HARDWARE,
+            scenario_text=MOTION + "\n" + driver,
+        )
+    with EmulatorProcess(MOTION, arm="station", camera_file=camera):
+        code = main(
+            [*command, "--gamma", "50", "--iterations", "1"]
+            + ["--out", str(tmp_path / "paper")]
+        )
+    assert code == 0, capsys.readouterr().err
+    lines = (tmp_path / "paper" / "errors.csv").read_text().splitlines()
+    assert len(lines) == 2 and lines[1].startswith("50,1,")
+    summary = (tmp_path / "paper" / "summary.md").read_text()
+    assert "gamma = 50 deg only" in summary and "--gamma 0" in summary
+    run = read_run(tmp_path / "paper" / "runs" / "gamma50" / "iteration_01")
+    assert run.info.source == "hardware"

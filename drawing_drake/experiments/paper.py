@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drawing_drake.errors import InputError
 from drawing_drake.experiments.runner import run_all
 from drawing_drake.files import (
     AtomicDirectory,
@@ -30,13 +31,28 @@ CONFIGURATIONS = (("0", "paper_gamma0.yaml"), ("50", "paper_gamma50.yaml"))
 PHOTO_ITERATIONS = (1, 2, 5, 10)
 
 
-def _run_configuration(job):
-    gamma_deg, filename, iterations, scenario_text, run_dir, bar = job
+def configuration_scenario(filename, scenario_file=None, scenario_text=None):
+    """A configuration's scenario: its file, then the user's scenario file
+    and text over it, with the configuration's gamma kept (the
+    experiment's variable)."""
+    scenario = LoadScenario(filename=SCENARIOS / filename)
+    if scenario_file is None:
+        return LoadScenario(
+            filename=SCENARIOS / filename, scenario_text=scenario_text
+        )
+    gamma = scenario.tool.gamma
     scenario = LoadScenario(
-        filename=SCENARIOS / filename, scenario_text=scenario_text
+        filename=scenario_file, scenario_text=scenario_text, defaults=scenario
     )
+    scenario.tool.gamma = gamma
+    return scenario
+
+
+def _run_configuration(job):
+    gamma_deg, filename, iterations, scenario, run_dir, bar = job
+    scenario_file, scenario_text = scenario
     records = learn_iteratively(
-        scenario,
+        configuration_scenario(filename, scenario_file, scenario_text),
         paper_stroke(),
         iterations,
         out_dir=run_dir,
@@ -55,23 +71,36 @@ def run_paper_experiment(
     scheduler: str | None = None,
     progress: bool = True,
     scenario_text=None,
+    scenario_file=None,
+    gammas=("0", "50"),
 ) -> dict:
-    """Run both configurations and write the results; returns errors.
+    """Run the configurations and write the results; returns errors.
 
-    ``jobs`` processes here, or the Dask ``scheduler``, run the two
-    configurations (see ``experiments.runner``)."""
+    ``jobs`` processes here, or the Dask ``scheduler``, run the
+    configurations (see ``experiments.runner``). ``scenario_file`` and
+    ``scenario_text`` go over each configuration's scenario; a hardware
+    scenario (``!Ur5eRtdeDriver``) runs one gamma at a time, in this
+    process, since its holder must be re-mounted between the two.
+    """
+    configurations = [(g, f) for g, f in CONFIGURATIONS if g in gammas]
+    if not configurations:
+        raise InputError(
+            f"gammas {list(gammas)}: the experiment has gamma = 0 and 50 deg."
+        )
+    _check_hardware(
+        configurations, scenario_file, scenario_text, jobs, scheduler
+    )
     with AtomicDirectory(out_dir) as staging:
-        _refuse_parallel_hardware(scenario_text, jobs, scheduler)
         work = [
             (
                 g,
                 f,
                 iterations,
-                scenario_text,
+                (scenario_file, scenario_text),
                 str(staging / f"runs/gamma{g}"),
                 k if progress and scheduler is None else None,
             )
-            for k, (g, f) in enumerate(CONFIGURATIONS)
+            for k, (g, f) in enumerate(configurations)
         ]
         results = dict(
             run_all(
@@ -86,19 +115,26 @@ def run_paper_experiment(
     return {g: [r.V for r in records] for g, records in results.items()}
 
 
-def _refuse_parallel_hardware(scenario_text, jobs, scheduler) -> None:
-    from drawing_drake.errors import InputError
+def _check_hardware(
+    configurations, scenario_file, scenario_text, jobs, scheduler
+):
     from drawing_drake.scenario import Ur5eRtdeDriver
 
-    scenario = LoadScenario(
-        filename=SCENARIOS / CONFIGURATIONS[0][1], scenario_text=scenario_text
+    scenario = configuration_scenario(
+        configurations[0][1], scenario_file, scenario_text
     )
-    if isinstance(scenario.driver, Ur5eRtdeDriver) and (
-        jobs != 1 or scheduler is not None
-    ):
+    if not isinstance(scenario.driver, Ur5eRtdeDriver):
+        return
+    if jobs != 1 or scheduler is not None:
         raise InputError(
             "one robot draws one stroke at a time: give --jobs 1 and no "
             "--scheduler with a !Ur5eRtdeDriver scenario."
+        )
+    if len(configurations) > 1:
+        raise InputError(
+            "a robot holds one pencil holder at a time: give --gamma 0 or "
+            "--gamma 50 with a !Ur5eRtdeDriver scenario, and re-mount the "
+            "holder between the two runs."
         )
 
 
@@ -156,6 +192,8 @@ def _verdict(better: bool) -> str:
 
 
 def _summary(results) -> str:
+    if set(results) != {"0", "50"}:
+        return _one_configuration_summary(results)
     perpendicular = [r.V for r in results["0"]]
     tilted = [r.V for r in results["50"]]
     better = all(t < p for t, p in zip(tilted, perpendicular, strict=True))
@@ -200,4 +238,27 @@ tracking or surface errors beyond the simulated ones, while the paper's
 real strokes carried all of those. The tilted plans use the ellipse's
 exact swept width: with the paper's max() law, which under-reads it by up
 to 25 % at the 0.7 mm leg's psi, the wear fit learns K_d 2-4x too large.
+"""
+
+
+def _one_configuration_summary(results) -> str:
+    ((gamma, records),) = results.items()
+    rows = "\n".join(
+        f"| {r.iteration} | {r.V * 1e3:.2f} | {r.mae * 1e3:.4f} | "
+        f"{r.theta:.1f} | {r.K_d:.3g} |"
+        for r in records
+    )
+    other = "50" if gamma == "0" else "0"
+    return f"""# The paper's experiment: gamma = {gamma} deg only
+
+The paper's stroke drawn {len(records)} times with gamma = {gamma} deg,
+learning the force map and the wear after every stroke.
+
+| iteration | V (mm) | MAE (mm) | theta (N/m) | K_d (1/N) |
+|---|---|---|---|---|
+{rows}
+
+The paper's comparison needs gamma = {other} deg too: run it with
+`--gamma {other}` (on a robot, after re-mounting the holder) and compare
+the two `errors.csv`.
 """
