@@ -66,8 +66,17 @@ class Ur5eRtdeDriver:
     lookahead_time: float = 0.1
     # servoJ gain, in [100, 2000].
     gain: float = 300.0
+    # How joint commands reach the controller: "servo_loop", the project's
+    # URScript servo loop over RTDE input registers, or "ur_rtde", ur_rtde's
+    # RTDEControlInterface (its own control script; servoJ).
+    command_interface: str = "servo_loop"
     # The host's silence (s) after which the controller stops the arm.
     watchdog: float = 0.1
+    # The TCP set on the controller, as a UR pose [x, y, z, rx, ry, rz] in
+    # tool0 (m, rad); null for the pencil's tip as the holder and the
+    # tool's gamma place it. The station's IK and tip pose always use the
+    # holder's tip; the controller's TCP only shows on its pendant.
+    tcp_offset: list[float] | None = None
     # Payload mass (kg) and centre of mass in tool0 (m): the holder and
     # pencil, set on the controller before moving.
     payload: float = 0.15
@@ -310,6 +319,11 @@ def validate_rtde_driver(driver: Ur5eRtdeDriver) -> None:
         ("watchdog", 0.004 <= driver.watchdog <= 1.0, "in [0.004, 1] s"),
         ("payload", 0 <= driver.payload <= 5.0, "in [0, 5] kg (UR5e)"),
         ("payload_cog", len(driver.payload_cog) == 3, "[x, y, z] in tool0"),
+        (
+            "tcp_offset",
+            driver.tcp_offset is None or len(driver.tcp_offset) == 6,
+            "null or a UR pose [x, y, z, rx, ry, rz] in tool0",
+        ),
         ("force_limit", 0 < driver.force_limit <= 50, "in (0, 50] N"),
         ("workspace_margin", 0 <= driver.workspace_margin <= 0.1, "0-0.1 m"),
         ("workspace_depth", 0 < driver.workspace_depth <= 0.02, "0-0.02 m"),
@@ -333,5 +347,10 @@ def validate_rtde_driver(driver: Ur5eRtdeDriver) -> None:
             raise InputError(
                 f"driver.{name} = {getattr(driver, name)!r}: must be {valid}."
             )
+    if driver.command_interface not in ("servo_loop", "ur_rtde"):
+        raise InputError(
+            f"driver.command_interface = {driver.command_interface!r}: must "
+            "be 'servo_loop' or 'ur_rtde'."
+        )
     if not driver.robot_ip.strip():
         raise InputError("driver.robot_ip is empty: give the robot's address.")

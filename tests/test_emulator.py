@@ -145,6 +145,24 @@ def test_ur_rtde_control_interface_drives_the_emulated_arm(controller):
         # moveJ returns when the arm is there.
         control.moveJ(list(HOME), 1.0, 1.0)
         np.testing.assert_allclose(receiver.getActualQ(), HOME, atol=1e-4)
+        # The controller's RTDE watchdog: a silent host stops the script.
+        control.setWatchdog(20.0)
+        _wait(
+            lambda: receiver.getRuntimeState() == 1,
+            1.0,
+            "the watchdog ends the script",
+        )
+    finally:
+        control.disconnect()
+        receiver.disconnect()
+
+
+def test_ur_rtde_stop_script_ends_the_program(controller):
+    rtde_control = pytest.importorskip("rtde_control")
+    control = rtde_control.RTDEControlInterface("127.0.0.1")
+    receiver = _receiver()
+    try:
+        assert receiver.getRuntimeState() == 2
         control.stopScript()
         _wait(lambda: receiver.getRuntimeState() == 1, 1.0, "the script ends")
     finally:

@@ -131,9 +131,13 @@ def test_dry_run_checks_and_sends_nothing(tmp_path, capsys):
     assert not (tmp_path / "r").exists()
 
 
-def test_a_stroke_over_loopback_writes_a_run_log(blank_sheet, tmp_path):
+@pytest.mark.parametrize("interface", ["servo_loop", "ur_rtde"])
+def test_a_stroke_over_loopback_writes_a_run_log(
+    blank_sheet, tmp_path, interface
+):
     camera, H = blank_sheet
     scenario = _scenario(camera)
+    scenario.driver.command_interface = interface
     plan, reference = _plan(scenario)
     with EmulatorProcess(MOTION):
         run = run_on_hardware(scenario, plan, reference, H)

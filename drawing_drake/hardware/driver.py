@@ -2,9 +2,10 @@
 
 ``RtdeSession`` holds one controller's connections: ur_rtde's
 ``RTDEReceiveInterface`` reads the robot at the control rate, and the
-project's ``RtdeWriter`` streams the servo protocol from its own thread,
-after ``servo_loop_script`` has been sent with the payload. ``stop`` is
-idempotent and runs on every exit path.
+commands stream from a thread of their own, by ``driver.command_interface``:
+the project's ``RtdeWriter`` with its servo loop (sent with the payload),
+or ur_rtde's ``RTDEControlInterface`` servoJ with the controller's RTDE
+watchdog. ``stop`` is idempotent and runs on every exit path.
 
 ``Ur5eRtdeInterface`` samples the session every control period into its
 discrete state, hands it the commanded joints, and stops the run (raising
@@ -30,8 +31,10 @@ RUNTIME_PLAYING = 2
 class RtdeSession:
     """The connections to the controller at ``driver.robot_ip``."""
 
-    def __init__(self, driver):
+    def __init__(self, driver, tcp=None):
         self.driver = driver
+        # The TCP to set on the controller (UR pose in tool0), or None.
+        self.tcp = None if tcp is None else [float(v) for v in tcp]
         self.receiver = None
         self.writer = None
         self.started = False
@@ -40,7 +43,11 @@ class RtdeSession:
         """Connect, send the servo loop with the payload, hold still."""
         import rtde_receive
 
-        from drawing_drake.hardware.rtde_client import RtdeWriter, send_script
+        from drawing_drake.hardware.rtde_client import (
+            RtdeWriter,
+            UrRtdeServoWriter,
+            send_script,
+        )
 
         ip = self.driver.robot_ip
         try:
@@ -52,11 +59,16 @@ class RtdeSession:
                 f"RTDE at {ip}: {error}; is the robot on, reachable and in "
                 "remote control?"
             ) from None
-        self.writer = RtdeWriter(ip)
         q = self.receiver.getActualQ()
-        self.writer.set(servo.HOLD, q)
-        self.writer.start(self.driver.control_rate)
-        send_script(ip, self.script())
+        if self.driver.command_interface == "ur_rtde":
+            self.writer = UrRtdeServoWriter(self.driver, self.tcp)
+            self.writer.set(servo.HOLD, q)
+            self.writer.start(self.driver.control_rate)
+        else:
+            self.writer = RtdeWriter(ip)
+            self.writer.set(servo.HOLD, q)
+            self.writer.start(self.driver.control_rate)
+            send_script(ip, self.script())
         self.started = True
 
     def script(self) -> str:
@@ -68,10 +80,13 @@ class RtdeSession:
             gain=driver.gain,
             watchdog=driver.watchdog,
         )
+        setup = f"  set_payload({driver.payload!r}, [{cog}])\n"
+        if self.tcp is not None:
+            pose = ", ".join(f"{v!r}" for v in self.tcp)
+            setup += f"  set_tcp(p[{pose}])\n"
         return loop.replace(
             "  beat = read_input_integer_register(1)",
-            f"  set_payload({driver.payload!r}, [{cog}])\n"
-            "  beat = read_input_integer_register(1)",
+            setup + "  beat = read_input_integer_register(1)",
             1,
         )
 

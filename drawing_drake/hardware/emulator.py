@@ -15,7 +15,8 @@ What the real clients meet, as far as ur_rtde's clients need it:
   uploads: its command protocol (the command in input_int_register_0,
   arguments in the input double registers, ready 1 and done 2 in
   output_int_register_0) is interpreted for servoJ, moveJ (done when the
-  arm is there), servoStop and stopScript; its other commands are
+  arm is there), servoStop, setWatchdog (the controller's RTDE watchdog
+  on input_int_register_0) and stopScript; its other commands are
   acknowledged and not carried out.
 
 The arm (``EmulatedArm``) is the UR5e's kinematics with a servo lag, and
@@ -322,6 +323,10 @@ class UrControllerEmulator:
         self.registers = {}
         self._executing = False
         self._awaiting_move = False
+        # The RTDE watchdog ur_rtde's setWatchdog asks for: the register,
+        # the longest silence (s), and when each input register last came.
+        self._rtde_watchdog = None
+        self._updated = {}
         self._stop = threading.Event()
         self._threads = []
         self._servers = []
@@ -498,8 +503,10 @@ class UrControllerEmulator:
                 if recipe in inputs:
                     names, types, layout = inputs[recipe]
                     values = rtde.unflatten(layout.unpack(payload[1:]), types)
+                    now = time.monotonic()
                     with self._lock:
                         self.inputs.update(zip(names, values, strict=True))
+                        self._updated.update(dict.fromkeys(names, now))
 
     def _stream(self, send, outputs, streaming) -> None:
         recipes = []
@@ -614,7 +621,7 @@ class UrControllerEmulator:
     #: ur_rtde's realtime commands: processed every cycle, then ready.
     UR_RTDE_REALTIME = {6, 9, 10, 11, 24, 25, 26, 27, 38, 58, 66, 67, 68, 69}
     UR_RTDE_SERVOJ, UR_RTDE_SERVO_STOP, UR_RTDE_STOP_SCRIPT = 11, 16, 255
-    UR_RTDE_MOVEJ = 1
+    UR_RTDE_MOVEJ, UR_RTDE_SET_WATCHDOG = 1, 35
 
     def _ur_rtde_step(self, inputs: dict) -> None:
         """ur_rtde's control script, interpreted: the command in
@@ -632,6 +639,15 @@ class UrControllerEmulator:
             ]
 
         ready = {"output_int_register_0": 1}
+        if self._rtde_watchdog is not None:
+            name, silence = self._rtde_watchdog
+            last = self._updated.get(name, time.monotonic())
+            if time.monotonic() - last > silence:
+                with arm._lock:
+                    arm.program_running = False
+                    arm.stop_reason = "RTDE watchdog: the host went silent"
+                    arm.stop_time = arm.time
+                return
         if cmd == 0:
             self._executing = False
             self.registers.update(ready)
@@ -659,6 +675,13 @@ class UrControllerEmulator:
                 return
             elif cmd == self.UR_RTDE_SERVO_STOP:
                 arm.target = arm.q.copy()
+            elif cmd == self.UR_RTDE_SET_WATCHDOG:
+                frequency = doubles(0, 1)[0]
+                if frequency > 0:
+                    self._rtde_watchdog = (
+                        "input_int_register_0",
+                        1 / frequency,
+                    )
             elif cmd == self.UR_RTDE_STOP_SCRIPT:
                 arm.program_running = False
                 arm.stop_reason = "stopScript from ur_rtde"
@@ -675,6 +698,7 @@ class UrControllerEmulator:
             with self._lock:
                 self.registers = {"output_int_register_0": 1}
                 self._executing = False
+                self._rtde_watchdog = None
                 self.arm.protocol = "ur_rtde"
                 self.arm.stop_reason = ""
                 self.arm.target = self.arm.q.copy()

@@ -134,3 +134,83 @@ def send_script(host: str, text: str, *, port: int = 30002) -> None:
         raise RtdeError(
             f"URScript to {host}:{port}: cannot send ({error})."
         ) from None
+
+
+class UrRtdeServoWriter:
+    """The same streaming as ``RtdeWriter``, through ur_rtde's own
+    ``RTDEControlInterface``: it uploads ur_rtde's control script, sets the
+    payload and the controller's RTDE watchdog, and streams ``servoJ`` from
+    a thread of its own (sleeping between calls, so the interpreter lock
+    is free while it waits). ``close`` sends ``servoStop`` and
+    ``stopScript``."""
+
+    def __init__(self, driver, tcp=None):
+        import rtde_control
+
+        self.driver = driver
+        try:
+            self._control = rtde_control.RTDEControlInterface(
+                driver.robot_ip, driver.control_rate
+            )
+        except RuntimeError as error:
+            raise RtdeError(
+                f"ur_rtde control at {driver.robot_ip}: {error}; is the "
+                "robot in remote control, and no other program running?"
+            ) from None
+        self._control.setPayload(driver.payload, list(driver.payload_cog))
+        if tcp is not None:
+            self._control.setTcp([float(v) for v in tcp])
+        self._control.setWatchdog(1.0 / driver.watchdog)
+        self._lock = threading.Lock()
+        self._command = servo.HOLD
+        self._target = None
+        self._stop = threading.Event()
+        self._thread = None
+        self.send_times = []
+        self.error = None
+
+    def set(self, command: int, target=None) -> None:
+        with self._lock:
+            self._command = command
+            if target is not None:
+                self._target = [float(v) for v in target]
+
+    def send(self) -> None:
+        with self._lock:
+            command, target = self._command, self._target
+        if target is None or command == servo.STOP:
+            self._control.kickWatchdog()
+        else:
+            driver = self.driver
+            self._control.servoJ(
+                target,
+                0.0,
+                0.0,
+                1.0 / driver.control_rate,
+                driver.lookahead_time,
+                driver.gain,
+            )
+        self.send_times.append(time.perf_counter())
+
+    def start(self, rate: float) -> None:
+        def loop():
+            try:
+                clock.every(
+                    1.0 / rate, self.send, lambda: not self._stop.is_set()
+                )
+            except RuntimeError as error:
+                self.error = error
+
+        self._thread = threading.Thread(target=loop, daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
+        try:
+            self._control.servoStop()
+            self._control.stopScript()
+        except RuntimeError:
+            pass
+        self._control.disconnect()

@@ -23,7 +23,12 @@ from drawing_drake.experiments.station_run import (
     measured_rows,
 )
 from drawing_drake.hardware.driver import RtdeSession
-from drawing_drake.hardware.safety import SafetyStop, check_plan, driver_of
+from drawing_drake.hardware.safety import (
+    SafetyStop,
+    check_plan,
+    controller_tcp,
+    driver_of,
+)
 from drawing_drake.hardware.station import MakeHardwareStation
 from drawing_drake.measurement.widths import measure_widths
 from drawing_drake.planning.motion import plan_to_joint_trajectory
@@ -57,7 +62,7 @@ def run_on_hardware(
     if dry_run:
         return HardwareRun(None, check)
     trajectory = plan_to_joint_trajectory(plan, scenario)
-    session = RtdeSession(driver)
+    session = RtdeSession(driver, controller_tcp(scenario))
     builder = DiagramBuilder()
     hardware = builder.AddNamedSystem(
         "station", MakeHardwareStation(scenario, session)

@@ -50,6 +50,22 @@ def driver_of(scenario: Scenario) -> Ur5eRtdeDriver:
     return driver
 
 
+def controller_tcp(scenario: Scenario) -> list[float]:
+    """The TCP to set on the controller, a UR pose in tool0: the driver's
+    ``tcp_offset``, or the pencil's tip as the holder places it (which the
+    station's IK and tip pose always use)."""
+    from drawing_drake import frames
+
+    driver = driver_of(scenario)
+    if driver.tcp_offset is not None:
+        return [float(v) for v in driver.tcp_offset]
+    holder = scenario.holder
+    X = frames.X_tool0_tcp(
+        scenario.tool.gamma, holder.mount_length, holder.pencil_length
+    )
+    return [float(v) for v in frames.to_ur_pose(X)]
+
+
 def check_plan(plan: Plan, scenario: Scenario) -> PlanCheck:
     """Refuse an unsafe ``plan`` (InputError naming the first sample and
     the limit); returns what was measured."""

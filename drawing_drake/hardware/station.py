@@ -9,7 +9,7 @@ from drawing_drake.hardware.driver import (
     Ur5eRtdeInterface,
     VideoCaptureCamera,
 )
-from drawing_drake.hardware.safety import driver_of
+from drawing_drake.hardware.safety import controller_tcp, driver_of
 
 
 def MakeHardwareStation(scenario, session: RtdeSession | None = None):
@@ -24,7 +24,7 @@ def MakeHardwareStation(scenario, session: RtdeSession | None = None):
     from drawing_drake import station
 
     driver = driver_of(scenario)
-    session = session or RtdeSession(driver)
+    session = session or RtdeSession(driver, controller_tcp(scenario))
     holder = scenario.holder
     X_tool0_T = frames.X_tool0_tcp(
         scenario.tool.gamma, holder.mount_length, holder.pencil_length

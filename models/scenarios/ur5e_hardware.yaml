@@ -40,7 +40,9 @@ driver: !Ur5eRtdeDriver
   control_rate: 500.0         # 500 Hz e-series, 125 Hz CB-series
   lookahead_time: 0.1         # servoJ lookahead (s), 0.03-0.2
   gain: 300.0                 # servoJ gain, 100-2000
+  command_interface: servo_loop   # or ur_rtde: RTDEControlInterface servoJ
   watchdog: 0.1               # the host's silence that stops the arm (s)
+  tcp_offset: null            # TCP on the controller in tool0, or null: the tip
   payload: 0.15               # holder and pencil mass (kg)
   payload_cog: [0.0, 0.0, 0.05]   # their centre of mass in tool0 (m)
   force_limit: 6.0            # normal force that stops the motion (N)
