@@ -3,6 +3,8 @@ before and during motion, and strokes over loopback against the emulator
 with ur_rtde's own receiver. Loopback only; no robot."""
 
 import _thread
+import re
+import socket
 import threading
 
 import cv2
@@ -62,6 +64,15 @@ def _plan(scenario, length=0.03, force=1.5):
         reference, scenario.tool, scenario.planning_model, force=force
     )
     return plan, reference
+
+
+def _dashboard(command: str) -> str:
+    with socket.create_connection(("127.0.0.1", 29999), 2.0) as connection:
+        stream = connection.makefile("rw")
+        stream.readline()
+        stream.write(command + "\n")
+        stream.flush()
+        return stream.readline().strip()
 
 
 def _ports(system):
@@ -163,7 +174,15 @@ def test_a_force_past_the_limit_stops_the_run_and_keeps_the_log(
     table += " height: 0.0005}]}}"
     with EmulatorProcess(MOTION + f"\nworld: {{effects: {table}}}"):
         run = run_on_hardware(scenario, plan, reference, H)
+        report = _dashboard("drawing-drake stop report 2.5")
     assert run.stopped.startswith("force limit")
+    # On the controller's clock: the program stopped within two control
+    # periods (2 ms each) of the force passing the limit.
+    stop, since = (
+        float(v)
+        for v in re.search(r"t=([0-9.]+).*t=([0-9.]+)", report).groups()
+    )
+    assert 0 <= stop - since <= 2 * 0.002 + 1e-9, report
     assert run.log is not None and "force limit" in run.log.info.notes
     assert len(run.log.measured["t"]) < len(plan)
 
