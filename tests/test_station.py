@@ -199,6 +199,27 @@ def test_tip_offset_changes_width_from_the_first_sample(baseline):
     assert force < 1e-6 and pose < 1e-9
 
 
+def test_graphite_spread_widens_the_line_with_force_only(baseline):
+    run = _effect_run("world: {effects: {graphite_spread: {per_newton: 5e-5}}}")
+    pose, force, depth = _differences(run, baseline)
+    assert pose < 1e-9 and force < 1e-9 and depth < 1e-12
+    inner = slice(30, -30)
+    grown = run.log.widths["width"][inner] - baseline.log.widths["width"][inner]
+    pressing = np.mean(baseline.true_force[inner])
+    # Each axis grows by 50 um/N: the width across the path by about as
+    # much (the ellipse's extent grows by the same amount).
+    assert np.nanmedian(grown) == pytest.approx(5e-5 * pressing, rel=0.15)
+
+
+def test_tip_recession_presses_less_as_the_tip_wears(baseline):
+    run = _effect_run("world: {effects: {tip_recession: {fraction: 1.0}}}")
+    worn = run.true_tip_state[:, 0] - 1.8e-3
+    drop = baseline.true_force - run.true_force
+    # The face recedes by the wear: the force drops by theta times it.
+    late = slice(len(drop) // 2, None)
+    assert np.median(drop[late] / worn[late]) == pytest.approx(2000.0, rel=0.1)
+
+
 def test_camera_bias_changes_measured_width_only(baseline):
     run = _effect_run(
         "world: {effects: {camera_bias: {extra_blur: 1.5, "

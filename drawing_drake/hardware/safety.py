@@ -127,18 +127,16 @@ def check_plan(plan: Plan, scenario: Scenario) -> PlanCheck:
 
 
 class ForceMonitor:
-    """Trips when the measured normal force exceeds ``limit`` (N)."""
+    """Stops the run when the measured normal force exceeds ``limit``
+    (N)."""
 
     def __init__(self, limit: float):
         self.limit = limit
-        self.tripped = None
 
     def check(self, force: float, t: float) -> None:
-        """Raise SafetyStop (and remember it) past the limit."""
-        if force > self.limit and self.tripped is None:
-            self.tripped = (
+        """Raise SafetyStop past the limit."""
+        if force > self.limit:
+            raise SafetyStop(
                 f"force limit: {force:.2f} N at t = {t:.3f} s, over "
                 f"driver.force_limit = {self.limit:.2f} N"
             )
-        if self.tripped is not None:
-            raise SafetyStop(self.tripped)
