@@ -28,6 +28,8 @@ from drawing_drake.stroke import ReferenceStroke
 
 METHODS = ("subpixel", "contour")
 _log = logging.getLogger(__name__)
+#: Unmeasured samples, as a fraction, above which a warning is logged.
+LOST_WARNING = 0.05
 
 
 def _grey(image: np.ndarray, source: str) -> np.ndarray:
@@ -175,7 +177,9 @@ def measure_widths(
             "calibration right?)."
         )
     if lost:
-        _log.warning(
+        # A few samples at the stroke's ends are routine; more is news.
+        log = _log.warning if lost > LOST_WARNING * len(widths) else _log.info
+        log(
             "%s: %d of %d reference samples not measured (no stroke found, "
             "or outside the image); their widths are NaN.",
             source,
