@@ -814,16 +814,23 @@ class EmulatorProcess:
         command += ["--protective-stop-force", str(self.protective_stop_force)]
         if self.camera_file is not None:
             command += ["--camera-file", str(self.camera_file)]
+        import tempfile
+
+        # The child's log goes to a file, never to an unread pipe that
+        # could fill and stall it.
+        self._log = tempfile.TemporaryFile(mode="w+")
         self.process = subprocess.Popen(
             command,
             stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
+            stderr=self._log,
             text=True,
         )
         line = self.process.stdout.readline()
         if "listening" not in line:
             self.process.kill()
-            error = self.process.stderr.read()
+            self.process.wait()
+            self._log.seek(0)
+            error = self._log.read()
             raise RuntimeError(f"the emulator did not start: {line}{error}")
         return self
 
@@ -841,4 +848,4 @@ class EmulatorProcess:
                 self.process.kill()
         if self.process is not None:
             self.process.stdout.close()
-            self.process.stderr.close()
+            self._log.close()
