@@ -21,7 +21,67 @@ class RtdeError(ConnectionError):
     """The controller refused or dropped the RTDE session."""
 
 
-class RtdeWriter:
+class _Streamer:
+    """What both writers share: the command to stream, a thread keeping
+    the period, and the send times (s, ``time.perf_counter``) for
+    benchmarks. Subclasses send one command (``_send``) and end the
+    session (``_finish``)."""
+
+    #: What a failing send raises, which stops the stream into ``error``.
+    FAILURE = OSError
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._command = servo.HOLD
+        self._target = None
+        self._stop = threading.Event()
+        self._thread = None
+        self.send_times = []
+        self.error = None
+
+    def set(self, command: int, target=None) -> None:
+        """What to stream from now on."""
+        with self._lock:
+            self._command = command
+            if target is not None:
+                self._target = [float(v) for v in target]
+
+    def send(self) -> None:
+        """Send the current command once, now."""
+        with self._lock:
+            command, target = self._command, self._target
+        self._send(command, target)
+        self.send_times.append(time.perf_counter())
+
+    def start(self, rate: float) -> None:
+        """Stream at ``rate`` Hz on a thread until ``close``."""
+
+        def loop():
+            try:
+                clock.every(
+                    1.0 / rate, self.send, lambda: not self._stop.is_set()
+                )
+            except self.FAILURE as error:
+                self.error = error
+
+        self._thread = threading.Thread(target=loop, daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        """Stop streaming, stop the arm and disconnect."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
+        self._finish()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class RtdeWriter(_Streamer):
     """Connects to ``host``:30004 and sets up the servo protocol's inputs.
 
     ``set(command, target)`` changes what is streamed; ``start(rate)``
@@ -30,6 +90,7 @@ class RtdeWriter:
     """
 
     def __init__(self, host: str, *, port: int = 30004, timeout=2.0):
+        super().__init__()
         self.host = host
         try:
             self._socket = socket.create_connection((host, port), timeout)
@@ -56,14 +117,8 @@ class RtdeWriter:
         self._types = types
         self._layout = rtde.recipe_struct(types)
         self._request(rtde.CONTROL_PACKAGE_START)
-        self._lock = threading.Lock()
-        self._command = servo.HOLD
         self._target = [0.0] * 6
         self._heartbeat = 0
-        self._stop = threading.Event()
-        self._thread = None
-        self.send_times = []
-        self.error = None
 
     def _request(self, kind, payload=b"") -> bytes:
         self._socket.sendall(rtde.package(kind, payload))
@@ -74,55 +129,22 @@ class RtdeWriter:
             if reply_kind == rtde.TEXT_MESSAGE:
                 continue
 
-    def set(self, command: int, target=None) -> None:
-        """What to stream from now on."""
-        with self._lock:
-            self._command = command
-            if target is not None:
-                self._target = [float(v) for v in target]
-
-    def send(self) -> None:
-        """Send one package now (the heartbeat advances)."""
-        with self._lock:
-            self._heartbeat = (self._heartbeat + 1) % 2**31
-            values = [self._command, self._heartbeat, *self._target]
-        data = self._layout.pack(*values)
+    def _send(self, command, target) -> None:
+        # One package; the heartbeat advances.
+        self._heartbeat = (self._heartbeat + 1) % 2**31
+        data = self._layout.pack(command, self._heartbeat, *target)
         self._socket.sendall(
             rtde.package(rtde.DATA_PACKAGE, bytes([self._recipe]) + data)
         )
-        self.send_times.append(time.perf_counter())
 
-    def start(self, rate: float) -> None:
-        """Stream at ``rate`` Hz on a thread until ``close``."""
-
-        def loop():
-            try:
-                clock.every(
-                    1.0 / rate, self.send, lambda: not self._stop.is_set()
-                )
-            except OSError as error:
-                self.error = error
-
-        self._thread = threading.Thread(target=loop, daemon=True)
-        self._thread.start()
-
-    def close(self) -> None:
-        """Stop streaming (after one last STOP) and disconnect."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=1.0)
+    def _finish(self) -> None:
+        # One last STOP ends the servo loop (stopj), then disconnect.
         try:
             self.set(servo.STOP)
             self.send()
         except OSError:
             pass
         self._socket.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 def send_script(host: str, text: str, *, port: int = 30002) -> None:
@@ -136,17 +158,19 @@ def send_script(host: str, text: str, *, port: int = 30002) -> None:
         ) from None
 
 
-class UrRtdeServoWriter:
+class UrRtdeServoWriter(_Streamer):
     """The same streaming as ``RtdeWriter``, through ur_rtde's own
     ``RTDEControlInterface``: it uploads ur_rtde's control script, sets the
-    payload and the controller's RTDE watchdog, and streams ``servoJ`` from
-    a thread of its own (sleeping between calls, so the interpreter lock
-    is free while it waits). ``close`` sends ``servoStop`` and
-    ``stopScript``."""
+    payload, the TCP and the controller's RTDE watchdog, and streams
+    ``servoJ`` (sleeping between calls, so the interpreter lock is free
+    while it waits). ``close`` sends ``servoStop`` and ``stopScript``."""
+
+    FAILURE = RuntimeError
 
     def __init__(self, driver, tcp=None):
         import rtde_control
 
+        super().__init__()
         self.driver = driver
         try:
             self._control = rtde_control.RTDEControlInterface(
@@ -161,53 +185,22 @@ class UrRtdeServoWriter:
         if tcp is not None:
             self._control.setTcp([float(v) for v in tcp])
         self._control.setWatchdog(1.0 / driver.watchdog)
-        self._lock = threading.Lock()
-        self._command = servo.HOLD
-        self._target = None
-        self._stop = threading.Event()
-        self._thread = None
-        self.send_times = []
-        self.error = None
 
-    def set(self, command: int, target=None) -> None:
-        with self._lock:
-            self._command = command
-            if target is not None:
-                self._target = [float(v) for v in target]
-
-    def send(self) -> None:
-        with self._lock:
-            command, target = self._command, self._target
+    def _send(self, command, target) -> None:
         if target is None or command == servo.STOP:
             self._control.kickWatchdog()
-        else:
-            driver = self.driver
-            self._control.servoJ(
-                target,
-                0.0,
-                0.0,
-                1.0 / driver.control_rate,
-                driver.lookahead_time,
-                driver.gain,
-            )
-        self.send_times.append(time.perf_counter())
+            return
+        driver = self.driver
+        self._control.servoJ(
+            target,
+            0.0,
+            0.0,
+            1.0 / driver.control_rate,
+            driver.lookahead_time,
+            driver.gain,
+        )
 
-    def start(self, rate: float) -> None:
-        def loop():
-            try:
-                clock.every(
-                    1.0 / rate, self.send, lambda: not self._stop.is_set()
-                )
-            except RuntimeError as error:
-                self.error = error
-
-        self._thread = threading.Thread(target=loop, daemon=True)
-        self._thread.start()
-
-    def close(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=1.0)
+    def _finish(self) -> None:
         try:
             self._control.servoStop()
             self._control.stopScript()
