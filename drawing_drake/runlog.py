@@ -290,6 +290,21 @@ def _check_homography(H, source: str) -> None:
     check_homography(H, source, RunLogError)
 
 
+def run_info(scenario, dt: float, *, source: str, iteration=0, notes=""):
+    """``run.yaml`` for a run on ``scenario``'s station: the tool and
+    planning model it ran with, and where the station stood."""
+    return RunInfo(
+        source=source,
+        tool=scenario.tool,
+        planning_model=scenario.planning_model,
+        dt=dt,
+        iteration=iteration,
+        seed=scenario.seed,
+        notes=notes,
+        **layout_of(scenario),
+    )
+
+
 def layout_of(scenario) -> dict:
     """RunInfo's layout fields for a run on ``scenario``'s station."""
     from drawing_drake.frames import to_ur_pose

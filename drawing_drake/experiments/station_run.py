@@ -29,7 +29,7 @@ from drawing_drake.planning.motion import (
     plan_to_joint_trajectory,
 )
 from drawing_drake.planning.plan import Plan
-from drawing_drake.runlog import RunInfo, RunLog, layout_of
+from drawing_drake.runlog import RunLog, run_info
 from drawing_drake.scenario import Scenario, Ur5eRtdeDriver
 from drawing_drake.stroke import ReferenceStroke
 from drawing_drake.systems.camera import WidthMeasurement
@@ -111,15 +111,12 @@ def run_on_station(
     H = calibrate_camera(scenario)
     drive = _drive(scenario, plan, reference, H, meshcat)
     measured = measured_rows(scenario, plan, drive["pose"], drive["wrench"])
-    info = RunInfo(
+    info = run_info(
+        scenario,
+        plan.dt,
         source="sim",
-        tool=scenario.tool,
-        planning_model=scenario.planning_model,
-        dt=plan.dt,
         iteration=iteration,
-        seed=scenario.seed,
         notes=notes,
-        **layout_of(scenario),
     )
     log = RunLog(
         info=info,

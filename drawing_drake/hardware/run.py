@@ -33,7 +33,7 @@ from drawing_drake.hardware.station import MakeHardwareStation
 from drawing_drake.measurement.widths import measure_widths
 from drawing_drake.planning.motion import plan_to_joint_trajectory
 from drawing_drake.planning.plan import Plan
-from drawing_drake.runlog import RunInfo, RunLog, layout_of
+from drawing_drake.runlog import RunLog, run_info
 from drawing_drake.stroke import ReferenceStroke
 
 
@@ -113,15 +113,12 @@ def run_on_hardware(
         source="camera.rgb_image",
         require_stroke=False,
     )
-    info = RunInfo(
+    info = run_info(
+        scenario,
+        plan.dt,
         source="hardware",
-        tool=scenario.tool,
-        planning_model=scenario.planning_model,
-        dt=plan.dt,
         iteration=iteration,
-        seed=scenario.seed,
         notes=f"stopped: {stopped}" if stopped else "",
-        **layout_of(scenario),
     )
     log = RunLog(
         info=info,
