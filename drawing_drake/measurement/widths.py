@@ -30,6 +30,11 @@ METHODS = ("subpixel", "contour")
 _log = logging.getLogger(__name__)
 #: Unmeasured samples, as a fraction, above which a warning is logged.
 LOST_WARNING = 0.05
+#: How grey-level profiles are sampled between pixel centres. Bicubic:
+#: bilinear sampling bends a sharp edge's profile by an amount that depends
+#: on where the edge falls within its pixel, which reads widths 0.05-0.1 px
+#: off in a pattern that follows the stroke's sub-pixel position.
+PROFILE_INTERPOLATION = cv2.INTER_CUBIC
 
 
 def _grey(image: np.ndarray, source: str) -> np.ndarray:
@@ -149,7 +154,10 @@ def measure_widths(
     in_view = inside.all(axis=1)
     if method == "subpixel":
         profiles = cv2.remap(
-            grey, u.astype(np.float32), v.astype(np.float32), cv2.INTER_LINEAR
+            grey,
+            u.astype(np.float32),
+            v.astype(np.float32),
+            PROFILE_INTERPOLATION,
         )
         widths, left, right = _profile_widths(profiles, offsets)
         if blur is None:
