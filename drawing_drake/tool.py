@@ -303,3 +303,72 @@ def max_law_switch_angle(m, gamma) -> float:
     """
     alpha, beta = ellipse_axes(1.0, m, gamma)
     return float(np.arctan2(alpha, beta))
+
+
+# --- The swept ellipse, cut by a line ---------------------------------------
+
+
+def swept_section(p0, p1, alpha, beta, heading, point, normal):
+    """Where the line ``point + s normal`` crosses the region an ellipse
+    sweeps translating from ``p0`` to ``p1`` (floats or numpy arrays,
+    broadcast together).
+
+    The region is what ``Deposition`` lays for one move: in the ellipse's
+    axes scaled to a unit circle, a capsule of radius 1 around the move.
+
+    Args:
+      p0, p1: the ellipse's centre at the move's start and end, (..., 2) in
+        P (m).
+      alpha, beta: full major and minor axes (m), > 0.
+      heading: the major axis's direction from P's +x axis (rad).
+      point, normal: the line, (..., 2); ``normal`` a unit vector.
+
+    Returns:
+      (low, high): the crossing's ends as offsets s along ``normal`` (m),
+      NaN where the line misses the region.
+    """
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    point, normal = np.asarray(point, float), np.asarray(normal, float)
+    a, b = 0.5 * np.asarray(alpha, float), 0.5 * np.asarray(beta, float)
+    cos_h, sin_h = np.cos(heading), np.sin(heading)
+
+    def scaled(vector):
+        x, y = vector[..., 0], vector[..., 1]
+        return (x * cos_h + y * sin_h) / a, (-x * sin_h + y * cos_h) / b
+
+    qu, qv = scaled(point - p0)  # the line's point, from the start
+    nu, nv = scaled(normal)  # the line's direction
+    mu, mv = scaled(p1 - p0)  # the move
+    lows, highs = [], []
+    for cu, cv in ((qu, qv), (qu - mu, qv - mv)):  # the end discs
+        A = nu * nu + nv * nv
+        B = cu * nu + cv * nv
+        C = cu * cu + cv * cv - 1.0
+        root = np.sqrt(np.where(B * B - A * C >= 0, B * B - A * C, np.nan))
+        lows.append((-B - root) / A)
+        highs.append((-B + root) / A)
+    # The band between: along the move in [0, L], across it in [-1, 1].
+    length = np.hypot(mu, mv)
+    moving = length > 1e-12
+    eu = np.where(moving, mu / np.where(moving, length, 1.0), 1.0)
+    ev = np.where(moving, mv / np.where(moving, length, 1.0), 0.0)
+    low = np.full(np.broadcast(qu, length).shape, -np.inf)
+    high = np.full_like(low, np.inf)
+    for origin, rate, lo, hi in (
+        (qu * eu + qv * ev, nu * eu + nv * ev, 0.0, length),
+        (-qu * ev + qv * eu, -nu * ev + nv * eu, -1.0, 1.0),
+    ):
+        flat = np.abs(rate) < 1e-12
+        safe = np.where(flat, 1.0, rate)
+        s_lo, s_hi = (lo - origin) / safe, (hi - origin) / safe
+        enter, leave = np.minimum(s_lo, s_hi), np.maximum(s_lo, s_hi)
+        # A line parallel to a slab's faces is all in it or all out.
+        inside = (origin >= lo) & (origin <= hi)
+        enter = np.where(flat, np.where(inside, -np.inf, np.inf), enter)
+        leave = np.where(flat, np.where(inside, np.inf, -np.inf), leave)
+        low = np.maximum(low, enter)
+        high = np.minimum(high, leave)
+    band = moving & (low <= high) & np.isfinite(low) & np.isfinite(high)
+    lows.append(np.where(band, low, np.nan))
+    highs.append(np.where(band, high, np.nan))
+    return np.fmin.reduce(lows), np.fmax.reduce(highs)

@@ -11,11 +11,12 @@ import pytest
 from drawing_drake import world
 from drawing_drake.cli import main
 from drawing_drake.config import ToolConfig
-from drawing_drake.diagnosis import catalog, fitting, gap
+from drawing_drake.diagnosis import catalog, fitting, gap, sections
 from drawing_drake.diagnosis.diagnose import check_effect_names, diagnose
 from drawing_drake.diagnosis.runs import DiagnosisRun, load_runs
 from drawing_drake.errors import InputError
 from drawing_drake.experiments.withheld import make_run_set
+from drawing_drake.planning.motion import plan_headings
 from drawing_drake.planning.plan import plan_from_states
 
 # --- Synthetic runs: each effect's fit against the values that made it ----
@@ -34,6 +35,8 @@ def _synthetic_run(k, *, gamma, force=2.0, speed=0.025):
     z = -depth
     zero = np.zeros(count)
     plan = plan_from_states(t, x, y, z, zero + 0.3 * k, zero, zero, zero)
+    lean = plan_headings(plan, gamma)
+    xy = np.column_stack([x, y])
     return DiagnosisRun(
         name=f"run_{k}",
         path=None,
@@ -44,8 +47,10 @@ def _synthetic_run(k, *, gamma, force=2.0, speed=0.025):
         commanded=np.column_stack([x, y, z]),
         measured=np.column_stack([x, y, z]),
         psi=zero + 0.3 * k,
+        heading=lean,
         force=zero,
         width=zero,
+        sections=sections.build(t, xy, lean, t, xy, reach=3e-3),
         pixel_size=7.9e-5,
     )
 

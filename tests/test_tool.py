@@ -226,3 +226,61 @@ def test_symbolic_arrays():
     assert width[1].Evaluate(env) == pytest.approx(
         max(2 * math.cos(1.5), 1.0 * math.sin(1.5))
     )
+
+
+# --- The swept ellipse, cut by a line ---------------------------------------
+
+
+def _raster_crossing(p0, p1, alpha, beta, heading, point, normal):
+    """Ends of the line's crossing through the raster ``Deposition`` lays."""
+    from drawing_drake.canvas import CoverageCanvas
+
+    resolution = 1e-6
+    canvas = CoverageCanvas([0.0, 0.0, 0.006, 0.006], resolution)
+    canvas.deposit_capsule(p0, p1, alpha, beta, heading)
+    s = np.arange(-3e-3, 3e-3, 0.1 * resolution)
+    x, y = np.asarray(point)[:, None] + s * np.asarray(normal)[:, None]
+    coverage = canvas.to_array()
+    rows = ((0.006 - y) / resolution).astype(int)
+    cols = (x / resolution).astype(int)
+    inside = (rows >= 0) & (rows < 6000) & (cols >= 0) & (cols < 6000)
+    covered = np.zeros(len(s), bool)
+    covered[inside] = coverage[rows[inside], cols[inside]] > 0.5
+    if not covered.any():
+        return math.nan, math.nan
+    return s[covered].min(), s[covered].max()
+
+
+@pytest.mark.parametrize(
+    "p1, heading, point, normal",
+    [
+        ((3.8e-3, 3.3e-3), 0.7, (3.4e-3, 3.1e-3), (-0.6, 0.8)),  # oblique
+        ((3.4e-3, 3.0e-3), 0.0, (3.2e-3, 3.0e-3), (0.0, 1.0)),  # across
+        ((3.4e-3, 3.0e-3), 1.2, (3.0e-3, 3.1e-3), (1.0, 0.0)),  # along
+        ((3.0e-3, 3.0e-3), 2.0, (3.1e-3, 3.0e-3), (0.6, 0.8)),  # no move
+        ((3.4e-3, 3.0e-3), 0.3, (5.5e-3, 3.0e-3), (0.0, 1.0)),  # misses
+    ],
+)
+def test_swept_section_matches_the_deposited_raster(p1, heading, point, normal):
+    p0, alpha, beta = (3.0e-3, 3.0e-3), 1.4e-3, 0.8e-3
+    low, high = tool.swept_section(p0, p1, alpha, beta, heading, point, normal)
+    want = _raster_crossing(p0, p1, alpha, beta, heading, point, normal)
+    if math.isnan(want[0]):
+        assert math.isnan(low) and math.isnan(high)
+    else:
+        # The raster's pixel is 1 um.
+        assert [low, high] == pytest.approx(want, abs=1.5e-6)
+
+
+def test_swept_section_broadcasts():
+    p0 = np.zeros((4, 2))
+    p1 = np.column_stack([np.linspace(0, 1e-3, 4), np.zeros(4)])
+    low, high = tool.swept_section(
+        p0, p1, 1e-3, 1e-3, 0.0, [[5e-4, 0.0]], [[0.0, 1.0]]
+    )
+    assert low.shape == high.shape == (4,)
+    # The line x = 0.5 mm: the still disc grazes it; a move to x = 1/3 mm
+    # cuts it by its end disc; moves past it by their band.
+    chord = math.sqrt(0.5**2 - (0.5 - 1 / 3) ** 2) * 1e-3
+    assert high == pytest.approx([0.0, chord, 0.5e-3, 0.5e-3], abs=1e-9)
+    assert low == pytest.approx(-high, abs=1e-9)

@@ -25,6 +25,7 @@ import dataclasses as dc
 import numpy as np
 
 from drawing_drake import tool, world
+from drawing_drake.diagnosis import sections
 
 #: The stages in causal order, the signal each predicts, its unit.
 STAGES = (
@@ -248,14 +249,15 @@ def predict_width(
     speed_coefficient=0.0,
     width_bias=0.0,
     per_newton=0.0,
-    law="swept",
+    law="section",
 ) -> np.ndarray:
     """Predicted camera width (m) at each sample.
 
     d = d0 + ``offset`` + K_d times the wear so far; the contact ellipse's
-    axes grown by ``per_newton`` F; its extent across the path (``law``
-    "swept", the world's) or the paper's max() law ("paper"); plus the
-    camera's ``width_bias``.
+    axes grown by ``per_newton`` F; its extent in the camera's
+    cross-sections as the measured tip swept it (``law`` "section", the
+    world's: ``diagnosis.sections``), across the path at psi ("swept"), or
+    by the paper's max() law ("paper"); plus the camera's ``width_bias``.
     """
     d = (
         run.tool.d0
@@ -270,11 +272,22 @@ def predict_width(
     d = np.maximum(d, 1e-6)
     alpha, beta = tool.ellipse_axes(d, run.tool.m, run.tool.gamma)
     grow = per_newton * np.maximum(run.force, 0.0)
+    alpha, beta = alpha + grow, beta + grow
+    if law == "section":
+        per_section = sections.section_widths(
+            run.sections,
+            run.measured[:, :2],
+            alpha,
+            beta,
+            run.heading,
+            sections.contact_mask(run.force),
+        )
+        return run.sections.on_samples(per_section) + width_bias
     psi = tool.fold_psi(run.psi) if run.tool.gamma != 0 else 0.0 * run.psi
     if law == "paper":
-        width = tool.deposition_width(alpha + grow, beta + grow, psi)
+        width = tool.deposition_width(alpha, beta, psi)
     else:
-        width = tool.swept_width(alpha + grow, beta + grow, psi)
+        width = tool.swept_width(alpha, beta, psi)
     return width + width_bias
 
 

@@ -2,9 +2,18 @@
 
 A ``DiagnosisRun`` holds one run's samples on one time base: the commanded
 tip (``plan.csv``), the measured tip and force (``measured.csv``) and the
-camera's widths (``widths.csv``, resampled onto the measured samples). The
-tool (m, gamma, d0) is the one ``run.yaml`` states; ``truth.yaml`` is never
-read.
+camera's widths (``widths.csv``). The tool (m, gamma, d0) is the one
+``run.yaml`` states; ``truth.yaml`` is never read.
+
+Two things are read where the tip really went, not where it was sent, so
+that an arm that lags or strays is not mistaken for a wear or camera gap:
+
+- the width at a sample is the camera's in the cross-section nearest the
+  measured tip (the graphite there was laid when the tip was there),
+  interpolated along the reference (``sections``);
+- psi is taken against the measured path's direction: ``measured.csv``'s
+  psi is the plan's corrected by the measured lean, so it is corrected
+  again by how far the measured path turned from the commanded one.
 """
 
 import dataclasses as dc
@@ -13,19 +22,23 @@ from pathlib import Path
 import numpy as np
 
 from drawing_drake.config import ToolConfig
+from drawing_drake.diagnosis import sections
 from drawing_drake.errors import InputError
 from drawing_drake.learning.fits import CONTACT_FORCE
 from drawing_drake.measurement.raster import excluded_near_features
+from drawing_drake.planning.motion import plan_headings
 from drawing_drake.planning.plan import Plan
 from drawing_drake.runlog import read_run
+from drawing_drake.tool import ellipse_axes
 
 #: Widths within this many reference widths of an end or corner are not
 #: used.
 END_SPAN_WIDTHS = 3.0
-#: Nor where the lean turns faster than this (rad/s), and for this many
-#: samples around: a turning ellipse paints a fan wider than its extent.
-TURN_RATE = 0.5
-TURN_MARGIN = 12
+#: Moves and samples are looked for this many of the stroke's widest widths
+#: from a cross-section.
+REACH_WIDTHS = 1.0
+#: A path's direction is read over this many samples either side.
+TANGENT_SPAN = 3
 
 
 @dc.dataclass
@@ -41,9 +54,14 @@ class DiagnosisRun:
       t: sample times (s), the plan's.
       commanded: (N, 3) commanded tip [x, y, z] (m).
       measured: (N, 3) measured tip [x, y, z] (m).
-      psi: measured psi (rad).
+      psi: psi across the measured path (rad): the measured lean against
+        the measured path's direction.
+      heading: the measured lean's heading in P (rad), along which the
+        contact ellipse's major axis lies.
       force: measured normal force (N), positive when pressing.
-      width: the camera's width at each sample (m), NaN where none.
+      width: the camera's width in the cross-section nearest each measured
+        tip (m), NaN where none.
+      sections: the camera's cross-sections, for predicting widths there.
       pixel_size: the camera's pixel on the paper at the image centre (m),
         from ``camera.yaml``.
       info: the run's ``run.yaml`` (its station layout, when it has one,
@@ -59,8 +77,10 @@ class DiagnosisRun:
     commanded: np.ndarray
     measured: np.ndarray
     psi: np.ndarray
+    heading: np.ndarray
     force: np.ndarray
     width: np.ndarray
+    sections: sections.Sections
     pixel_size: float
     info: object = None
 
@@ -141,12 +161,24 @@ def _load(directory: Path) -> DiagnosisRun:
         # Ends and corners: the camera's cross-sections cut the caps.
         span = END_SPAN_WIDTHS * float(np.nanmax(log.reference.width))
         width[excluded_near_features(log.reference, span)] = np.nan
-    width = _on_samples(plan.t, log.widths["t"], width)
-    psi = np.asarray(measured["psi"], float)
-    turning = np.abs(np.gradient(np.unwrap(psi), plan.t)) > TURN_RATE
-    if np.any(turning):
-        near = np.convolve(turning, np.ones(2 * TURN_MARGIN + 1), "same") > 0
-        width[near] = np.nan
+    xyz = np.column_stack([measured["x"], measured["y"], measured["z"]])
+    tool = log.info.tool
+    lean = np.asarray(measured["psi"], float) - plan.psi
+    heading = plan_headings(plan, log.info.tool.gamma) + lean
+    psi = plan.psi + lean - _path_turn(plan.positions()[:, :2], xyz[:, :2])
+    widest = max(np.nanmax(width, initial=0.0), np.max(log.reference.width))
+    cuts = sections.build(
+        plan.t,
+        xyz[:, :2],
+        heading,
+        log.widths["t"],
+        np.column_stack([log.widths["x"], log.widths["y"]]),
+        REACH_WIDTHS * widest,
+        roundness=float(
+            np.divide(*ellipse_axes(1.0, tool.m, tool.gamma)[::-1])
+        ),
+    )
+    width = cuts.on_samples(width[np.argsort(log.widths["t"])])
     usable = int(np.count_nonzero(np.isfinite(width)))
     if usable < 10:
         raise InputError(
@@ -161,10 +193,12 @@ def _load(directory: Path) -> DiagnosisRun:
         plan=plan,
         t=np.asarray(plan.t, float),
         commanded=plan.positions(),
-        measured=np.column_stack([measured["x"], measured["y"], measured["z"]]),
+        measured=xyz,
         psi=psi,
+        heading=heading,
         force=force,
         width=width,
+        sections=cuts,
         pixel_size=_pixel_size(log.H_paper_from_image, log.canvas.shape),
         info=log.info,
     )
@@ -185,18 +219,21 @@ def _pixel_size(H, shape) -> float:
     return float(np.sqrt(abs(np.linalg.det(J))))
 
 
-def _on_samples(t, t_width, width) -> np.ndarray:
-    """Widths at times ``t``: the nearest width sample within half a step,
-    NaN elsewhere."""
-    t_width = np.asarray(t_width, float)
-    width = np.asarray(width, float)
-    order = np.argsort(t_width)
-    t_width, width = t_width[order], width[order]
-    index = np.clip(np.searchsorted(t_width, t), 1, len(t_width) - 1)
-    left = t_width[index - 1]
-    nearest = np.where(
-        np.abs(t - left) <= np.abs(t_width[index] - t), index - 1, index
-    )
-    step = float(t[1] - t[0])
-    ok = np.abs(t_width[nearest] - t) <= 0.5 * step
-    return np.where(ok, width[nearest], np.nan)
+def _chord_headings(xy) -> np.ndarray:
+    """Heading (rad) of a sampled path, over ``TANGENT_SPAN`` samples either
+    side (clipped at the ends); NaN where the chord is under 1 um."""
+    n = len(xy)
+    index = np.arange(n)
+    ahead = xy[np.minimum(index + TANGENT_SPAN, n - 1)]
+    behind = xy[np.maximum(index - TANGENT_SPAN, 0)]
+    chord = ahead - behind
+    heading = np.arctan2(chord[:, 1], chord[:, 0])
+    return np.where(np.hypot(*chord.T) > 1e-6, heading, np.nan)
+
+
+def _path_turn(commanded_xy, measured_xy) -> np.ndarray:
+    """How far (rad) the measured path's direction is turned from the
+    commanded path's, per sample; 0 where either barely moves."""
+    turn = _chord_headings(measured_xy) - _chord_headings(commanded_xy)
+    turn = np.remainder(turn + np.pi, 2 * np.pi) - np.pi
+    return np.nan_to_num(turn, nan=0.0)
