@@ -137,6 +137,44 @@ CASES = [
         "unexplained",
         "{effects: {tip_recession: {fraction: 0.5}}}",
     ),
+    # Later additions: more effect-free sets, and smaller magnitudes.
+    ("none b", "none", ""),
+    ("none c", "none", ""),
+    (
+        "tilt 0.1 %",
+        "surface_height",
+        "{effects: {surface_height: {slope: [0.001, 0.0]}}}",
+    ),
+    (
+        "stiffening 1.2",
+        "force_nonlinearity",
+        "{effects: {force_nonlinearity: !Stiffening {exponent: 1.2}}}",
+    ),
+    (
+        "latency 6 ms",
+        "tracking_lag",
+        "{effects: {tracking_lag: {latency: 0.006}}}",
+    ),
+    (
+        "tip +0.05 mm",
+        "tip_offset",
+        "{effects: {tip_offset: {offset: 0.05e-3}}}",
+    ),
+    (
+        "spread 15 um/N",
+        "graphite_spread",
+        "{effects: {graphite_spread: {per_newton: 0.015e-3}}}",
+    ),
+    (
+        "wear F^1.25",
+        "wear_law",
+        "{effects: {wear_law: {force_exponent: 1.25}}}",
+    ),
+    (
+        "camera mild",
+        "camera_bias",
+        "{effects: {camera_bias: {extra_blur: 1.0, response_gamma: 0.8}}}",
+    ),
 ]
 
 
@@ -211,15 +249,13 @@ def _summary(rows) -> None:
     labels = sorted({r[1] for r in rows} | {r[2] for r in rows})
     width = max(len(x) for x in labels) + 2
     print("confusion matrix (rows: truth, columns: diagnosis)")
-    print(" " * width + "".join(f"{i:>4}" for i in range(len(labels))))
+    print("    " + " " * width + "".join(f"{i:>4}" for i in range(len(labels))))
     for k, truth in enumerate(labels):
         counts = [
             sum(1 for r in rows if r[1] == truth and r[2] == got)
             for got in labels
         ]
-        print(
-            f"{truth:<{width}}" + "".join(f"{c:>4}" for c in counts) + f"  {k}"
-        )
+        print(f"{k:>2}  {truth:<{width}}" + "".join(f"{c:>4}" for c in counts))
     single = [
         r
         for r in rows

@@ -12,7 +12,11 @@ from drawing_drake import world
 from drawing_drake.cli import main
 from drawing_drake.config import ToolConfig
 from drawing_drake.diagnosis import catalog, fitting, gap, sections
-from drawing_drake.diagnosis.diagnose import check_effect_names, diagnose
+from drawing_drake.diagnosis.diagnose import (
+    check_effect_names,
+    diagnose,
+    explains,
+)
 from drawing_drake.diagnosis.runs import DiagnosisRun, load_runs
 from drawing_drake.errors import InputError
 from drawing_drake.experiments.withheld import make_run_set
@@ -155,6 +159,22 @@ def test_noise_floor_and_gap_of_white_noise_and_of_an_offset():
     shifted = gap.pooled([gap.summarise(noise + 0.05)])
     assert shifted["gap"] == pytest.approx(0.05, rel=0.05)
     assert shifted["noise"] == pytest.approx(0.03, rel=0.05)
+
+
+@pytest.mark.parametrize(
+    "before, after, explained",
+    [
+        (10.0, 2.9, True),  # 71 % of the gap removed
+        (10.0, 3.5, False),  # 65 %, and 3.5 left is over the floor of 3
+        (5.0, 2.4, True),  # 52 %, and what is left is under the floor
+        (5.0, 2.8, False),  # under the floor, but 44 %: not the cause
+        (3.5, 3.4, False),  # a gap just over the floor, barely touched
+    ],
+)
+def test_an_effect_explains_a_gap_it_shrinks_or_resolves(
+    before, after, explained
+):
+    assert explains(before, after, floor=3.0) is explained
 
 
 # --- Station runs with withheld effects ------------------------------------

@@ -13,7 +13,10 @@ shrinks, on runs held out from every fit.
    leaves is material (``MATERIAL`` of the gap), pairs of the leading
    effects are tried, and the best pair is taken if it removes at least
    half of what the single effect left. The choice must remove
-   ``EXPLAINED_SHRINK`` of the gap, or the stage's gap is unexplained.
+   ``EXPLAINED_SHRINK`` of the gap, or leave less than the floor having
+   removed ``RESOLVED_SHRINK`` of it (the rest is the camera's or the
+   arm's own error, which no effect removes), or the stage's gap is
+   unexplained.
 4. Intervals come from resampling the held-out runs.
 """
 
@@ -28,8 +31,10 @@ from drawing_drake.diagnosis.runs import load_runs
 from drawing_drake.errors import InputError
 
 FORMAT = "drawing-drake-diagnosis/1"
-#: The shrink the best effect must reach for a gap to count as explained.
+#: The shrink the best effect must reach for a gap to count as explained;
+#: or this smaller one, when what it leaves is under the floor.
 EXPLAINED_SHRINK = 0.7
+RESOLVED_SHRINK = 0.5
 #: Pairs of effects are tried when the best single one leaves more than
 #: this fraction of the gap, among this many leading candidates, and taken
 #: when the best pair cuts what it left by ``FURTHER_SHRINK``.
@@ -216,6 +221,15 @@ def cross_validate(stage, effects, runs, replays, folds) -> CrossValidation:
     return CrossValidation(tuple(effects), stats, residuals, fits, full)
 
 
+def explains(before: float, after: float, floor: float) -> bool:
+    """Whether shrinking a gap from ``before`` to ``after`` explains it:
+    by ``EXPLAINED_SHRINK``, or to under ``floor`` by ``RESOLVED_SHRINK``."""
+    shrink = gap.shrink(before, after)
+    return shrink >= EXPLAINED_SHRINK or (
+        after < floor and shrink >= RESOLVED_SHRINK
+    )
+
+
 def _complexity(effect, cv) -> int:
     return effect.complexity(cv.full.variants.get(effect.name))
 
@@ -280,7 +294,7 @@ def _diagnose_stage(stage, signal, unit, candidates, data, floor):
             value, names, cv = min(pairs, key=lambda p: p[0])
             if value <= (1.0 - FURTHER_SHRINK) * left:
                 chosen, final = names, cv
-    if gap.shrink(before["gap"], final.pooled()["gap"]) < EXPLAINED_SHRINK:
+    if not explains(before["gap"], final.pooled()["gap"], floor):
         result["status"] = "unexplained"
         return result
     result["chosen"] = chosen

@@ -11,9 +11,11 @@ signal's floor: the smallest systematic error a lab can resolve and act on
 - pose: 30 um, a UR5e's rated pose repeatability (ISO 9283, +-0.03 mm);
 - force: 0.02 N, the resolution of a wrist force/torque sensor under
   averaging;
-- width: a tenth of the camera's pixel on the paper (from the runs'
-  ``camera.yaml`` and image size; 7.9 um for the simulated 4K camera), the
-  resolution of sub-pixel edge measurement.
+- width: a twentieth of the camera's pixel on the paper (from the runs'
+  ``camera.yaml`` and image size; 3.9 um for the simulated 4K camera):
+  twice the sub-pixel method's own systematic error on clean photographs
+  (0.02-0.03 px, ``scripts/bench_measure.py``), so a camera in good order
+  stays under it.
 """
 
 import dataclasses as dc
@@ -24,7 +26,7 @@ import numpy as np
 #: The smallest systematic gap worth reporting, per signal (SI); the
 #: width's is ``WIDTH_FLOOR_PIXELS`` of the camera's pixel.
 FLOOR = {"pose": 30e-6, "force": 0.02}
-WIDTH_FLOOR_PIXELS = 0.1
+WIDTH_FLOOR_PIXELS = 0.05
 
 
 def floors(runs) -> dict:
