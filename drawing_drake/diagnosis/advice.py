@@ -132,6 +132,14 @@ def advice(report: dict) -> str:
                 f"{detail['stage']} stage) is explained by {names}: adding "
                 f"it shrinks the held-out gap by {detail['shrink']:.0%}."
             )
+            floor = report["gap"][signal]["floor"]
+            left = detail["heldout_gap_after"]
+            if left < floor:
+                sentences.append(
+                    f"What it leaves ({_gap_text(signal, left)}) is under the "
+                    f"{_gap_text(signal, floor)} floor: the instruments' own "
+                    "error."
+                )
             sentences += [effect_sentence(chosen[n]) for n in detail["effects"]]
         else:
             ranked = [e for e in report["effects"] if e["signal"] == signal]
