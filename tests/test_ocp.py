@@ -1,6 +1,7 @@
 """The stroke planner against independent computations."""
 
 import json
+import logging
 import math
 
 import numpy as np
@@ -137,6 +138,20 @@ def test_gamma0_draws_one_width_only():
     assert np.max(np.abs(first - 1.0e-3)) > 0.2e-3
     assert np.min(second) >= np.max(first) - 1e-12
     assert result.stats["unreachable"]
+
+
+def test_an_unreachable_reference_is_warned_about_once(caplog):
+    reference = line_stroke(length=0.01, width=0.3e-3)  # Under d0's width.
+    config = PlannerConfig(on_unreachable="warn")
+    with caplog.at_level(logging.DEBUG, logger="drawing_drake.planning.ocp"):
+        for _ in range(3):
+            plan_stroke(reference, ToolConfig(gamma=0.0), MODEL, config=config)
+    said = [r for r in caplog.records if "unreachable" in r.getMessage()]
+    assert [r.levelno for r in said] == [
+        logging.WARNING,
+        logging.DEBUG,
+        logging.DEBUG,
+    ]
 
 
 def test_warm_start_from_the_last_plan(paper_plan):

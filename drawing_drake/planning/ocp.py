@@ -52,6 +52,8 @@ from drawing_drake.planning.surface_map import SurfaceMap
 from drawing_drake.stroke import ReferenceStroke
 
 _log = logging.getLogger(__name__)
+#: Unreachable-reference messages already warned about in this process.
+_WARNED: set[str] = set()
 _MM = 1000.0
 
 
@@ -505,7 +507,11 @@ def plan_stroke(
         message = "the reference is unreachable: " + "; ".join(problems) + "."
         if config.on_unreachable == "error":
             raise PlanningError(message)
-        _log.warning("%s Planning the closest stroke.", message)
+        # Iterative learning re-plans the same stroke every iteration: say
+        # it once per process, then at debug level.
+        level = logging.DEBUG if message in _WARNED else logging.WARNING
+        _WARNED.add(message)
+        _log.log(level, "%s Planning the closest stroke.", message)
     heading = None
     if warm_start is not None:
         z0, psi0 = _resample(warm_start, reference.t)
