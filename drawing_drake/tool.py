@@ -329,22 +329,40 @@ def swept_section(p0, p1, alpha, beta, heading, point, normal):
     """
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     point, normal = np.asarray(point, float), np.asarray(normal, float)
-    a, b = 0.5 * np.asarray(alpha, float), 0.5 * np.asarray(beta, float)
+    return swept_section_in_axes(
+        in_ellipse_axes(point - p0, heading),
+        in_ellipse_axes(normal, heading),
+        in_ellipse_axes(p1 - p0, heading),
+        alpha,
+        beta,
+    )
+
+
+def in_ellipse_axes(vector, heading):
+    """(..., 2) vectors in P turned into an ellipse's axes (x along the
+    major axis at ``heading``), as a pair of arrays (x, y)."""
+    vector = np.asarray(vector, float)
     cos_h, sin_h = np.cos(heading), np.sin(heading)
+    x, y = vector[..., 0], vector[..., 1]
+    return x * cos_h + y * sin_h, -x * sin_h + y * cos_h
 
-    def scaled(vector):
-        x, y = vector[..., 0], vector[..., 1]
-        return (x * cos_h + y * sin_h) / a, (-x * sin_h + y * cos_h) / b
 
-    qu, qv = scaled(point - p0)  # the line's point, from the start
-    nu, nv = scaled(normal)  # the line's direction
-    mu, mv = scaled(p1 - p0)  # the move
+def swept_section_in_axes(point, normal, move, alpha, beta):
+    """``swept_section`` with the line's point (from the move's start), its
+    direction and the move given in the ellipse's axes, each a pair (x, y)
+    from ``in_ellipse_axes``: what a caller that sweeps one path with many
+    sizes of ellipse computes once."""
+    a, b = 0.5 * np.asarray(alpha, float), 0.5 * np.asarray(beta, float)
+    qu, qv = point[0] / a, point[1] / b
+    nu, nv = normal[0] / a, normal[1] / b
+    mu, mv = move[0] / a, move[1] / b
     lows, highs = [], []
+    A = nu * nu + nv * nv
     for cu, cv in ((qu, qv), (qu - mu, qv - mv)):  # the end discs
-        A = nu * nu + nv * nv
         B = cu * nu + cv * nv
         C = cu * cu + cv * cv - 1.0
-        root = np.sqrt(np.where(B * B - A * C >= 0, B * B - A * C, np.nan))
+        disc = B * B - A * C
+        root = np.sqrt(np.where(disc >= 0, disc, np.nan))
         lows.append((-B - root) / A)
         highs.append((-B + root) / A)
     # The band between: along the move in [0, L], across it in [-1, 1].

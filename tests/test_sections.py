@@ -74,9 +74,7 @@ def test_cross_sections_predict_the_laid_widths_on_a_turning_lagging_stroke():
         roundness=float(beta[0] / alpha[0]),
     )
     touching = np.ones(len(tip), bool)
-    predicted = sections.section_widths(
-        cuts, tip, alpha, beta, heading, touching
-    )
+    predicted = sections.section_widths(cuts, alpha, beta, touching)
     # Away from the ends (three widths), where cross-sections cut caps.
     inner = slice(20, len(reference) - 20)
     error = predicted[inner] - laid[inner]

@@ -43,6 +43,10 @@ class Sections:
       moves: (J, K) the first sample of each move that can reach
         cross-section j, -1 for padding.
       pieces: pieces each move is split into.
+      geometry: per piece, the cross-section's point (from the piece's
+        start), its normal and the piece's move, each in the ellipse's axes
+        at the piece (``tool.in_ellipse_axes``); the path and the lean are
+        measured, so only the ellipse's size varies between predictions.
     """
 
     points: np.ndarray
@@ -51,6 +55,7 @@ class Sections:
     fraction: np.ndarray
     moves: np.ndarray
     pieces: int
+    geometry: list = dc.field(default_factory=list)
 
     def on_samples(self, values) -> np.ndarray:
         """Per-cross-section ``values`` (J,) interpolated onto the samples,
@@ -120,7 +125,36 @@ def build(
     for j, found in enumerate(chosen):
         moves[j, : len(found)] = found
     pieces = split_pieces(heading, reach * (1.0 - roundness))
-    return Sections(points, normals, index, fraction, moves, pieces)
+    return Sections(
+        points,
+        normals,
+        index,
+        fraction,
+        moves,
+        pieces,
+        _geometry(points, normals, moves, pieces, tip_xy, heading),
+    )
+
+
+def _geometry(points, normals, moves, pieces, tip_xy, heading) -> list:
+    k = np.maximum(moves, 0)
+    turn = heading[k + 1] - heading[k]
+    turn = np.remainder(turn + np.pi / 2, np.pi) - np.pi / 2
+    step = tip_xy[k + 1] - tip_xy[k]
+    geometry = []
+    for piece in range(pieces):
+        u0, um = piece / pieces, (piece + 0.5) / pieces
+        at = heading[k] + um * turn
+        geometry.append(
+            (
+                tool.in_ellipse_axes(
+                    points[:, None, :] - (tip_xy[k] + u0 * step), at
+                ),
+                tool.in_ellipse_axes(normals[:, None, :], at),
+                tool.in_ellipse_axes(step / pieces, at),
+            )
+        )
+    return geometry
 
 
 def split_pieces(heading, eccentric_reach) -> int:
@@ -134,36 +168,29 @@ def split_pieces(heading, eccentric_reach) -> int:
     return int(min(16, max(1, math.ceil(most))))
 
 
-def section_widths(sections: Sections, tip_xy, alpha, beta, heading, touching):
+def section_widths(sections: Sections, alpha, beta, touching) -> np.ndarray:
     """The predicted width (m) of each cross-section (J,): the longest run
     of overlapping crossings of the moves that reach it (a move's far
     corner grazing the line elsewhere is not the stroke), NaN where none.
 
     Args:
-      tip_xy: (N, 2) measured tips in P (m).
       alpha, beta: (N,) full ellipse axes per sample (m).
-      heading: (N,) the ellipse's major-axis heading per sample (rad).
       touching: (N,) True where the tip presses the paper.
     """
     k = sections.moves
     valid = k >= 0
     k = np.maximum(k, 0)
     valid &= touching[k] & touching[k + 1]
-    turn = heading[k + 1] - heading[k]
-    turn = np.remainder(turn + np.pi / 2, np.pi) - np.pi / 2
     lows, highs = [], []
     pieces = sections.pieces
-    for piece in range(pieces):
-        u0, u1 = piece / pieces, (piece + 1) / pieces
-        um = 0.5 * (u0 + u1)
-        lo, hi = tool.swept_section(
-            tip_xy[k] + u0 * (tip_xy[k + 1] - tip_xy[k]),
-            tip_xy[k] + u1 * (tip_xy[k + 1] - tip_xy[k]),
+    for piece, (point, normal, move) in enumerate(sections.geometry):
+        um = (piece + 0.5) / pieces
+        lo, hi = tool.swept_section_in_axes(
+            point,
+            normal,
+            move,
             alpha[k] + um * (alpha[k + 1] - alpha[k]),
             beta[k] + um * (beta[k + 1] - beta[k]),
-            heading[k] + um * turn,
-            sections.points[:, None, :],
-            sections.normals[:, None, :],
         )
         hit = valid & np.isfinite(lo)
         lows.append(np.where(hit, lo, np.inf))
