@@ -52,7 +52,12 @@ def threaded(seconds: float) -> dict:
     send_script(
         "127.0.0.1",
         servo.servo_loop_script(
-            period=1 / RATE, lookahead_time=0.1, gain=300, watchdog=0.5
+            period=1 / RATE,
+            lookahead_time=0.1,
+            gain=300,
+            watchdog=0.5,
+            force_limit=50.0,
+            normal_B=(0.0, 0.0, 1.0),
         ),
     )
     writer.set(servo.SERVO, HOME)

@@ -84,7 +84,12 @@ def test_unknown_variables_are_refused(controller):
 
 def _servo_script(watchdog=0.1):
     return servo.servo_loop_script(
-        period=0.002, lookahead_time=0.1, gain=300, watchdog=watchdog
+        period=0.002,
+        lookahead_time=0.1,
+        gain=300,
+        watchdog=watchdog,
+        force_limit=50.0,
+        normal_B=(0.0, 0.0, 1.0),
     )
 
 
@@ -168,3 +173,25 @@ def test_ur_rtde_stop_script_ends_the_program(controller):
     finally:
         control.disconnect()
         receiver.disconnect()
+
+
+def test_the_servo_loop_script_carries_its_settings():
+    text = servo.servo_loop_script(
+        period=0.002,
+        lookahead_time=0.1,
+        gain=300,
+        watchdog=0.25,
+        force_limit=4.5,
+        normal_B=(0.0, -0.6, 0.8),
+    )
+    assert servo.script_settings(text) == {
+        "watchdog": 0.25,
+        "force_limit": 4.5,
+        "normal": [0.0, -0.6, 0.8],
+    }
+    assert servo.script_settings("def other():\nend") == {
+        "watchdog": None,
+        "force_limit": None,
+        "normal": None,
+    }
+

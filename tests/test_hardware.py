@@ -183,6 +183,8 @@ def test_a_force_past_the_limit_stops_the_run_and_keeps_the_log(
         for v in re.search(r"t=([0-9.]+).*t=([0-9.]+)", report).groups()
     )
     assert 0 <= stop - since <= 2 * 0.002 + 1e-9, report
+    # The servo loop stopped itself, not waiting for the host.
+    assert "servo loop's force limit" in report
     assert run.log is not None and "force limit" in run.log.info.notes
     assert len(run.log.measured["t"]) < len(plan)
 

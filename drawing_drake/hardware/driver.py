@@ -31,10 +31,12 @@ RUNTIME_PLAYING = 2
 class RtdeSession:
     """The connections to the controller at ``driver.robot_ip``."""
 
-    def __init__(self, driver, tcp=None):
+    def __init__(self, driver, tcp=None, normal_B=(0.0, 0.0, 1.0)):
         self.driver = driver
         # The TCP to set on the controller (UR pose in tool0), or None.
         self.tcp = None if tcp is None else [float(v) for v in tcp]
+        # The paper's normal in B, for the servo loop's force limit.
+        self.normal_B = [float(v) for v in normal_B]
         self.receiver = None
         self.writer = None
         self.started = False
@@ -79,6 +81,8 @@ class RtdeSession:
             lookahead_time=driver.lookahead_time,
             gain=driver.gain,
             watchdog=driver.watchdog,
+            force_limit=driver.force_limit,
+            normal_B=self.normal_B,
         )
         setup = f"  set_payload({driver.payload!r}, [{cog}])\n"
         if self.tcp is not None:
@@ -197,6 +201,19 @@ class Ur5eRtdeInterface(LeafSystem):
         if receiver.getSafetyMode() == PROTECTIVE_STOP:
             session.stop()
             raise SafetyStop("the controller is in a protective stop")
+        q = np.asarray(receiver.getActualQ())
+        wrench = np.asarray(receiver.getActualTCPForce())
+        state = np.concatenate([q, receiver.getActualQd(), wrench])
+        discrete_state.set_value(state)
+        # The force first: past the limit the servo loop stops itself, and
+        # the force, not the stopped program, is why.
+        try:
+            self.monitor.check(
+                float(wrench[:3] @ self._normal_B), context.get_time()
+            )
+        except SafetyStop:
+            session.stop()
+            raise
         if context.get_time() > 0.1 and (
             receiver.getRuntimeState() != RUNTIME_PLAYING
         ):
@@ -205,17 +222,6 @@ class Ur5eRtdeInterface(LeafSystem):
                 "the controller's program stopped (watchdog, pendant or "
                 "another client)"
             )
-        q = np.asarray(receiver.getActualQ())
-        wrench = np.asarray(receiver.getActualTCPForce())
-        state = np.concatenate([q, receiver.getActualQd(), wrench])
-        discrete_state.set_value(state)
-        try:
-            self.monitor.check(
-                float(wrench[:3] @ self._normal_B), context.get_time()
-            )
-        except SafetyStop:
-            session.stop()
-            raise
         session.command(self._command.Eval(context))
 
 

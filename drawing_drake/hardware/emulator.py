@@ -76,6 +76,9 @@ class EmulatedArm:
         self.safety_mode = SAFETY_MODE_NORMAL
         self.program_running = False
         self.watchdog = 0.1
+        # The servo loop's force limit (N) along its normal in B, or None.
+        self.force_limit = None
+        self.limit_normal_B = self._normal_B
         self.stop_reason = ""
         self.time = 0.0
         self._heartbeat = None
@@ -142,6 +145,13 @@ class EmulatedArm:
         if self.program_running and command == servo.STOP:
             self.program_running = False
             self.stop_reason = "stopped by the host"
+        if (
+            self.program_running
+            and self.force_limit is not None
+            and self.wrench()[:3] @ self.limit_normal_B > self.force_limit
+        ):
+            self.program_running = False
+            self.stop_reason = "stopped by the servo loop's force limit"
         if was_running and not self.program_running:
             self.stop_time = self.time
         if not self.program_running or self.safety_mode != SAFETY_MODE_NORMAL:
@@ -186,11 +196,16 @@ class EmulatedArm:
             )
         )
 
+    def wrench(self) -> np.ndarray:
+        """The environment's wrench on the tool at the TCP, in B (the
+        controller's actual_TCP_force and get_tcp_force())."""
+        return np.concatenate([self.force * self._normal_B, np.zeros(3)])
+
     def outputs(self) -> dict:
         """The RTDE output variables this arm gives values to."""
         with self._lock:
             pose = frames.to_ur_pose(self.X_BT())
-            wrench = np.concatenate([self.force * self._normal_B, np.zeros(3)])
+            wrench = self.wrench()
             running = self.program_running
             status = 0b1 | (0b10 if running else 0)
             return {
@@ -276,6 +291,9 @@ class StationArm(EmulatedArm):
                 self.safety_mode = SAFETY_MODE_PROTECTIVE_STOP
                 self.program_running = False
                 self.stop_reason = "protective stop: force limit"
+
+    def wrench(self) -> np.ndarray:
+        return self._wrench
 
     def outputs(self) -> dict:
         values = super().outputs()
@@ -690,8 +708,6 @@ class UrControllerEmulator:
         self.registers["output_int_register_0"] = 2
 
     def _run_script(self, text: str) -> None:
-        import re
-
         self.scripts.append(text)
         if "RTDE Control Script" in text:
             # ur_rtde's RTDEControlInterface uploaded its own script.
@@ -706,11 +722,14 @@ class UrControllerEmulator:
             return
         if "drawing_drake_servo" in text:
             self.arm.protocol = "servo"
-            watchdog = re.search(r"if quiet > ([0-9.eE+-]+):", text)
+            settings = servo.script_settings(text)
             with self._lock:
                 self.inputs[servo.COMMAND] = servo.HOLD
-                if watchdog:
-                    self.arm.watchdog = float(watchdog.group(1))
+                if settings["watchdog"] is not None:
+                    self.arm.watchdog = settings["watchdog"]
+                self.arm.force_limit = settings["force_limit"]
+                if settings["normal"] is not None:
+                    self.arm.limit_normal_B = np.array(settings["normal"])
                 self.arm._quiet = 0.0
                 self.arm.stop_reason = ""
                 self.arm.target = self.arm.q.copy()

@@ -28,6 +28,7 @@ from drawing_drake.hardware.safety import (
     check_plan,
     controller_tcp,
     driver_of,
+    paper_normal_B,
 )
 from drawing_drake.hardware.station import MakeHardwareStation
 from drawing_drake.measurement.widths import measure_widths
@@ -62,7 +63,9 @@ def run_on_hardware(
     if dry_run:
         return HardwareRun(None, check)
     trajectory = plan_to_joint_trajectory(plan, scenario)
-    session = RtdeSession(driver, controller_tcp(scenario))
+    session = RtdeSession(
+        driver, controller_tcp(scenario), paper_normal_B(scenario)
+    )
     builder = DiagramBuilder()
     hardware = builder.AddNamedSystem(
         "station", MakeHardwareStation(scenario, session)

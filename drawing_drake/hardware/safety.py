@@ -66,6 +66,14 @@ def controller_tcp(scenario: Scenario) -> list[float]:
     return [float(v) for v in frames.to_ur_pose(X)]
 
 
+def paper_normal_B(scenario: Scenario) -> np.ndarray:
+    """The paper's unit normal in the robot's base frame B, along which
+    the force limit applies."""
+    X_WB = scenario.robot.X_WB.GetDeterministicValue()
+    X_WP = scenario.paper.X_WP.GetDeterministicValue()
+    return (X_WB.inverse() @ X_WP).rotation().matrix()[:, 2].copy()
+
+
 def check_plan(plan: Plan, scenario: Scenario) -> PlanCheck:
     """Refuse an unsafe ``plan`` (InputError naming the first sample and
     the limit); returns what was measured."""

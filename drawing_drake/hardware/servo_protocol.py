@@ -9,10 +9,17 @@ The host streams, at the controller's rate, one RTDE input package:
   ``watchdog_timeout`` seconds (a dead host stops the robot);
 - ``input_double_register_0`` to ``_5``: the joint target (rad).
 
-On a real controller ``SERVO_LOOP_SCRIPT`` (URScript, this project's own)
+On a real controller ``servo_loop_script`` (URScript, this project's own)
 runs the loop with ``servoj``; the loopback emulator interprets the same
 registers itself.
+
+The loop also holds the run's force limit: every cycle it reads the TCP
+wrench and ends the program when the force along the paper's normal passes
+``driver.force_limit``. That stop does not wait for the host, whose own
+check (``safety.ForceMonitor``) is a period or more behind.
 """
+
+import re
 
 HOLD, SERVO, STOP = 0, 1, 2
 COMMAND = "input_int_register_0"
@@ -22,16 +29,34 @@ INPUTS = (COMMAND, HEARTBEAT, *TARGET)
 
 
 def servo_loop_script(
-    *, period: float, lookahead_time: float, gain: float, watchdog: float
+    *,
+    period: float,
+    lookahead_time: float,
+    gain: float,
+    watchdog: float,
+    force_limit: float,
+    normal_B,
 ) -> str:
-    """The URScript servo loop for these settings."""
+    """The URScript servo loop for these settings; ``normal_B`` is the
+    paper's unit normal in the base frame, along which ``force_limit`` (N)
+    applies to the environment's force on the tool."""
+    nx, ny, nz = (float(v) for v in normal_B)
     return f"""def drawing_drake_servo():
   # The drawing-drake servo loop: joint targets from RTDE input registers.
+  force_limit = {float(force_limit)!r}
+  normal = [{nx!r}, {ny!r}, {nz!r}]
   beat = read_input_integer_register(1)
   quiet = 0.0
   while True:
     command = read_input_integer_register(0)
     if command == {STOP}:
+      break
+    end
+    wrench = get_tcp_force()
+    pressing = wrench[0] * normal[0] + wrench[1] * normal[1]
+    pressing = pressing + wrench[2] * normal[2]
+    if pressing > force_limit:
+      textmsg("drawing-drake: force limit, stopping")
       break
     end
     now = read_input_integer_register(1)
@@ -58,3 +83,18 @@ def servo_loop_script(
 end
 drawing_drake_servo()
 """
+
+
+def script_settings(text: str) -> dict:
+    """What an emulator needs of a ``servo_loop_script`` text: its
+    ``watchdog`` (s), ``force_limit`` (N) and ``normal`` (B), each None
+    when absent."""
+    number = r"([-+0-9.eE]+)"
+    watchdog = re.search(rf"if quiet > {number}:", text)
+    limit = re.search(rf"force_limit = {number}", text)
+    normal = re.search(rf"normal = \[{number}, {number}, {number}\]", text)
+    return {
+        "watchdog": float(watchdog.group(1)) if watchdog else None,
+        "force_limit": float(limit.group(1)) if limit else None,
+        "normal": [float(v) for v in normal.groups()] if normal else None,
+    }

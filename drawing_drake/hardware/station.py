@@ -9,7 +9,11 @@ from drawing_drake.hardware.driver import (
     Ur5eRtdeInterface,
     VideoCaptureCamera,
 )
-from drawing_drake.hardware.safety import controller_tcp, driver_of
+from drawing_drake.hardware.safety import (
+    controller_tcp,
+    driver_of,
+    paper_normal_B,
+)
 
 
 def MakeHardwareStation(scenario, session: RtdeSession | None = None):
@@ -24,7 +28,9 @@ def MakeHardwareStation(scenario, session: RtdeSession | None = None):
     from drawing_drake import station
 
     driver = driver_of(scenario)
-    session = session or RtdeSession(driver, controller_tcp(scenario))
+    session = session or RtdeSession(
+        driver, controller_tcp(scenario), paper_normal_B(scenario)
+    )
     holder = scenario.holder
     X_tool0_T = frames.X_tool0_tcp(
         scenario.tool.gamma, holder.mount_length, holder.pencil_length
@@ -32,7 +38,7 @@ def MakeHardwareStation(scenario, session: RtdeSession | None = None):
     X_WB = scenario.robot.X_WB.GetDeterministicValue()
     X_WP = scenario.paper.X_WP.GetDeterministicValue()
     X_BP = X_WB.inverse() @ X_WP
-    normal_B = X_BP.rotation().matrix()[:, 2]
+    normal_B = paper_normal_B(scenario)
     builder = DiagramBuilder()
     arm = builder.AddNamedSystem(
         "ur5e_rtde",
