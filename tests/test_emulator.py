@@ -194,4 +194,3 @@ def test_the_servo_loop_script_carries_its_settings():
         "force_limit": None,
         "normal": None,
     }
-
