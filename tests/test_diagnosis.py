@@ -161,6 +161,19 @@ def test_noise_floor_and_gap_of_white_noise_and_of_an_offset():
     assert shifted["noise"] == pytest.approx(0.03, rel=0.05)
 
 
+def test_the_width_floor_rises_for_strokes_a_few_pixels_wide():
+    assert gap.width_floor_pixels(10.0) == pytest.approx(0.05)
+    assert gap.width_floor_pixels(2.0) == pytest.approx(0.15)
+    assert gap.width_floor_pixels(3.25) == pytest.approx(0.10)
+    runs = [_synthetic_run(k, gamma=0.0) for k in range(3)]
+    for run, pixels in zip(runs, (12.0, 1.8, 2.0), strict=True):
+        run.width = np.full(len(run.t), pixels * run.pixel_size)
+    # The median run is a fine line.
+    assert gap.floors(runs)["width"] == pytest.approx(0.15 * 7.9e-5)
+    runs[1].width *= 6
+    assert gap.floors(runs)["width"] == pytest.approx(0.05 * 7.9e-5)
+
+
 @pytest.mark.parametrize(
     "before, after, explained",
     [

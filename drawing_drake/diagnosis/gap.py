@@ -15,7 +15,10 @@ signal's floor: the smallest systematic error a lab can resolve and act on
   ``camera.yaml`` and image size; 3.9 um for the simulated 4K camera):
   twice the sub-pixel method's own systematic error on clean photographs
   (0.02-0.03 px, ``scripts/bench_measure.py``), so a camera in good order
-  stays under it.
+  stays under it. Strokes a few pixels wide are measured less well (the
+  blur's widening must be undone): 0.14 px on the 2.5 px fine line of
+  ``bench_measure``. So the floor rises to ``FINE_LINE_FLOOR_PIXELS`` for
+  strokes that narrow, linearly from ``WIDE_STROKE_PIXELS``.
 """
 
 import dataclasses as dc
@@ -27,12 +30,31 @@ import numpy as np
 #: width's is ``WIDTH_FLOOR_PIXELS`` of the camera's pixel.
 FLOOR = {"pose": 30e-6, "force": 0.02}
 WIDTH_FLOOR_PIXELS = 0.05
+#: Strokes at least this wide (px) take ``WIDTH_FLOOR_PIXELS``; strokes
+#: ``FINE_LINE_PIXELS`` wide or narrower take ``FINE_LINE_FLOOR_PIXELS``.
+WIDE_STROKE_PIXELS = 4.0
+FINE_LINE_PIXELS = 2.5
+FINE_LINE_FLOOR_PIXELS = 0.15
+
+
+def width_floor_pixels(width_pixels):
+    """The width floor (px) for strokes ``width_pixels`` wide."""
+    return np.interp(
+        width_pixels,
+        [FINE_LINE_PIXELS, WIDE_STROKE_PIXELS],
+        [FINE_LINE_FLOOR_PIXELS, WIDTH_FLOOR_PIXELS],
+    )
 
 
 def floors(runs) -> dict:
-    """FLOOR with the width's for these runs' cameras (the median pixel)."""
-    pixel = float(np.median([run.pixel_size for run in runs]))
-    return {**FLOOR, "width": WIDTH_FLOOR_PIXELS * pixel}
+    """FLOOR with the width's for these runs' cameras and strokes: the
+    median over runs of the floor at the run's median width."""
+    per_run = []
+    for run in runs:
+        widths = run.width[np.isfinite(run.width)]
+        pixels = np.median(widths) / run.pixel_size if len(widths) else 0.0
+        per_run.append(float(width_floor_pixels(pixels)) * run.pixel_size)
+    return {**FLOOR, "width": float(np.median(per_run))}
 
 
 #: Samples in the moving average that finds where a gap lies (0.2 s at
