@@ -11,8 +11,9 @@ it, so a gap shows at the stage that causes it and not downstream:
   map ``theta (z - z_surface) + theta0``;
 - width (``width``; wear, deposition and measurement together, since no
   sensor sees the tip between them): the camera's width from the measured
-  force, path and psi, through the wear law, the swept contact ellipse and
-  a perfect camera.
+  force, path and lean, through the wear law, the contact ellipse swept
+  along the measured path and cut by the camera's cross-sections
+  (``diagnosis.sections``), and a perfect camera.
 
 The nominal parameters (theta, theta0, K_d) are fitted; the tool's d0 is the
 one the log states. Each effect adds parameters to one stage, with the
