@@ -164,21 +164,21 @@ def _load(directory: Path) -> DiagnosisRun:
     xyz = np.column_stack([measured["x"], measured["y"], measured["z"]])
     tool = log.info.tool
     lean = np.asarray(measured["psi"], float) - plan.psi
-    heading = plan_headings(plan, log.info.tool.gamma) + lean
+    heading = plan_headings(plan, tool.gamma) + lean
     psi = plan.psi + lean - _path_turn(plan.positions()[:, :2], xyz[:, :2])
     widest = max(np.nanmax(width, initial=0.0), np.max(log.reference.width))
+    alpha, beta = ellipse_axes(1.0, tool.m, tool.gamma)
+    order = np.argsort(log.widths["t"], kind="stable")
     cuts = sections.build(
         plan.t,
         xyz[:, :2],
         heading,
-        log.widths["t"],
-        np.column_stack([log.widths["x"], log.widths["y"]]),
+        np.asarray(log.widths["t"], float)[order],
+        np.column_stack([log.widths["x"], log.widths["y"]])[order],
         REACH_WIDTHS * widest,
-        roundness=float(
-            np.divide(*ellipse_axes(1.0, tool.m, tool.gamma)[::-1])
-        ),
+        roundness=float(beta / alpha),
     )
-    width = cuts.on_samples(width[np.argsort(log.widths["t"])])
+    width = cuts.on_samples(width[order])
     usable = int(np.count_nonzero(np.isfinite(width)))
     if usable < 10:
         raise InputError(

@@ -71,8 +71,8 @@ def build(
     t, tip_xy, heading, t_width, width_xy, reach, roundness=0.0
 ) -> Sections:
     """The cross-sections of ``widths.csv`` (times ``t_width``, points
-    ``width_xy``) for a run sampled at ``t`` with measured tips ``tip_xy``
-    and ellipse headings ``heading`` (rad).
+    ``width_xy``, in time order) for a run sampled at ``t`` with measured
+    tips ``tip_xy`` and ellipse headings ``heading`` (rad).
 
     ``reach`` (m) bounds how far from its centre the contact ellipse
     reaches: moves farther than that from a cross-section's point are left
@@ -81,9 +81,7 @@ def build(
     does not matter).
     """
     t_width = np.asarray(t_width, float)
-    order = np.argsort(t_width)
-    t_width = t_width[order]
-    points = np.asarray(width_xy, float)[order]
+    points = np.asarray(width_xy, float)
     headings = path_headings(points[:, 0], points[:, 1])
     normals = np.column_stack([-np.sin(headings), np.cos(headings)])
     count = len(t)
