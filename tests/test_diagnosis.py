@@ -161,6 +161,30 @@ def test_noise_floor_and_gap_of_white_noise_and_of_an_offset():
     assert shifted["noise"] == pytest.approx(0.03, rel=0.05)
 
 
+def test_the_gap_keeps_the_noise_own_scatter_out():
+    # Sets of eight runs of a 30 mN sensor: on the raw residual, sampling
+    # scatter alone reads as a gap of 3.4 mN RMS over these sets (up to
+    # 8 mN). A slow 20 mN RMS systematic part is kept, across a NaN gap.
+    rng = np.random.default_rng(3)
+    t = np.arange(400) * 0.008
+    slow = 20e-3 * math.sqrt(2.0) * np.sin(2 * math.pi * t / 1.5)
+    noise_gaps, slow_gaps = [], []
+    for _ in range(12):
+        noise_only, with_slow = [], []
+        for _ in range(8):
+            noise = 0.03 * rng.standard_normal(len(t))
+            noise_only.append(gap.summarise(noise))
+            split = noise + slow
+            split[180:200] = np.nan
+            with_slow.append(gap.summarise(split))
+        noise_gaps.append(gap.pooled(noise_only)["gap"])
+        slow_gaps.append(gap.pooled(with_slow)["gap"])
+        assert gap.pooled(with_slow)["noise"] == pytest.approx(0.03, rel=0.1)
+    assert math.sqrt(np.mean(np.square(noise_gaps))) < 0.002
+    assert max(noise_gaps) < 0.004
+    assert np.mean(slow_gaps) == pytest.approx(0.020, rel=0.05)
+
+
 def test_the_width_floor_rises_for_strokes_a_few_pixels_wide():
     assert gap.width_floor_pixels(10.0) == pytest.approx(0.05)
     assert gap.width_floor_pixels(2.0) == pytest.approx(0.15)

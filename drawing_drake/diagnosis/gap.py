@@ -3,8 +3,14 @@
 A residual (measured - predicted) is noise plus a systematic part. The
 noise variance is estimated from the data: half the variance of successive
 differences (robustly, by their median absolute deviation), which a smooth
-systematic gap barely touches. The *gap* of a signal is the systematic RMS,
-``sqrt(max(mean r^2 - noise^2, 0))``. It is significant when it exceeds the
+systematic gap barely touches. The *gap* of a signal is the systematic RMS
+at the scale where the diagnosis says where a gap lies: the RMS of the
+residual's moving average over ``WINDOW`` samples (0.2 s at the paper's
+8 ms), less the noise that average keeps (its variance over the samples
+averaged), ``sqrt(max(mean(m^2 - noise^2 / n), 0))``. Averaging first keeps
+the noise's own scatter out of the gap: on the raw residual, a 30 mN
+sensor's sampling scatter alone reads as a 5-10 mN "gap" on eight runs;
+on the averaged one, 1-2 mN. A gap is significant when it exceeds the
 signal's floor: the smallest systematic error a lab can resolve and act on
 (``FLOOR``), which is an instrument property, not a tuning knob:
 
@@ -13,12 +19,13 @@ signal's floor: the smallest systematic error a lab can resolve and act on
   averaging;
 - width: a twentieth of the camera's pixel on the paper (from the runs'
   ``camera.yaml`` and image size; 3.9 um for the simulated 4K camera):
-  twice the sub-pixel method's own systematic error on clean photographs
-  (0.02-0.03 px, ``scripts/bench_measure.py``), so a camera in good order
-  stays under it. Strokes a few pixels wide are measured less well (the
-  blur's widening must be undone): 0.14 px on the 2.5 px fine line of
-  ``bench_measure``. So the floor rises to ``FINE_LINE_FLOOR_PIXELS`` for
-  strokes that narrow, linearly from ``WIDE_STROKE_PIXELS``.
+  three to five times the sub-pixel method's own error on clean
+  photographs (0.010-0.017 px, ``scripts/bench_measure.py``), so a camera
+  in good order stays under it. Strokes a few pixels wide are measured
+  less well (the blur's widening must be undone): 0.14 px on the 2.5 px
+  fine line of ``bench_measure``. So the floor rises to
+  ``FINE_LINE_FLOOR_PIXELS`` for strokes that narrow, linearly from
+  ``WIDE_STROKE_PIXELS``.
 """
 
 import dataclasses as dc
@@ -70,11 +77,20 @@ class ResidualStats:
       sum_squares: sum over samples of |r|^2.
       count: samples with a residual.
       noise_variance: per-sample noise variance (summed over components).
+      smoothed_sum_squares: sum over samples of |m|^2, m the residual's
+        moving average over ``WINDOW`` samples.
+      smoothed_noise_share: sum over those samples of 1/n, n the samples
+        each average took: the noise variance the averages keep, per unit
+        of ``noise_variance``.
+      smoothed_count: samples with a moving average.
     """
 
     sum_squares: float
     count: int
     noise_variance: float
+    smoothed_sum_squares: float = 0.0
+    smoothed_noise_share: float = 0.0
+    smoothed_count: int = 0
 
 
 def summarise(residual) -> ResidualStats:
@@ -89,22 +105,45 @@ def summarise(residual) -> ResidualStats:
             steps = np.diff(column)
             mad = np.median(np.abs(steps - np.median(steps)))
             noise += (1.4826 * mad) ** 2 / 2.0
+    masked = np.where(valid[:, None], r, np.nan)
+    smoothed, averaged = _moving_average(masked, WINDOW, counts=True)
+    kept = np.all(np.isfinite(smoothed), axis=1)
     return ResidualStats(
-        float(np.sum(r[valid] ** 2)), int(valid.sum()), float(noise)
+        float(np.sum(r[valid] ** 2)),
+        int(valid.sum()),
+        float(noise),
+        float(np.sum(smoothed[kept] ** 2)),
+        float(np.sum(1.0 / averaged[kept, 0])),
+        int(kept.sum()),
     )
 
 
 def pooled(stats: list[ResidualStats]) -> dict:
-    """RMS, noise and gap (systematic RMS) over several runs' residuals."""
+    """RMS, noise and gap (systematic RMS) over several runs' residuals.
+
+    The gap is from the moving averages; runs too short to average (under
+    half a ``WINDOW`` of samples) count by their raw residual instead.
+    """
     count = sum(s.count for s in stats)
     if count == 0:
         return {"rms": math.nan, "noise": math.nan, "gap": math.nan}
     mean_square = sum(s.sum_squares for s in stats) / count
     noise = sum(s.noise_variance * s.count for s in stats) / count
+    systematic = count_systematic = 0.0
+    for s in stats:
+        if s.smoothed_count > 0:
+            systematic += (
+                s.smoothed_sum_squares
+                - s.noise_variance * s.smoothed_noise_share
+            )
+            count_systematic += s.smoothed_count
+        else:
+            systematic += s.sum_squares - s.noise_variance * s.count
+            count_systematic += s.count
     return {
         "rms": math.sqrt(mean_square),
         "noise": math.sqrt(noise),
-        "gap": math.sqrt(max(mean_square - noise, 0.0)),
+        "gap": math.sqrt(max(systematic / count_systematic, 0.0)),
     }
 
 
@@ -187,8 +226,10 @@ def spans(run, residual, signal, noise, floor, limit=3) -> list[dict]:
     return result[:limit]
 
 
-def _moving_average(r, window):
-    """Centred moving average over ``window`` samples, NaN-aware."""
+def _moving_average(r, window, counts=False):
+    """Centred moving average over ``window`` samples, NaN-aware: NaN where
+    fewer than half the window's samples are valid. With ``counts``, also
+    the valid samples each average took."""
     values = np.where(np.isfinite(r), r, 0.0)
     weights = np.isfinite(r).astype(float)
     kernel = np.ones(window)
@@ -202,4 +243,5 @@ def _moving_average(r, window):
         total = np.column_stack([smooth(c) for c in values.T])
         n = np.column_stack([smooth(c) for c in weights.T])
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n >= window / 2, total / np.maximum(n, 1), np.nan)
+        mean = np.where(n >= window / 2, total / np.maximum(n, 1), np.nan)
+    return (mean, n) if counts else mean
