@@ -105,6 +105,42 @@ def test_a_width_ramp_under_uneven_light_and_perspective():
     assert np.isfinite(widths[inner]).all()
 
 
+def _band_image(top, bottom, sigma, rows=80, cols=240):
+    """A grey image of a horizontal band from row ``top`` to ``bottom``
+    (pixel edges, fractional), blurred by ``sigma`` px and integrated over
+    each pixel: an edge that falls anywhere within its pixel."""
+    from scipy.special import ndtr
+
+    inside = np.arange(rows)[:, None] + np.linspace(-0.5, 0.5, 41)[None, :]
+    cover = ndtr((inside - top) / sigma) - ndtr((inside - bottom) / sigma)
+    column = 235.0 - 165.0 * cover.mean(axis=1)
+    return np.repeat(column[:, None], cols, axis=1).astype(np.float32)
+
+
+def test_a_width_does_not_depend_on_where_its_edges_fall_in_their_pixels():
+    # Camera blur under a pixel aliases an edge; the half-way crossing of
+    # bicubic profiles then moved with the edge's phase (+-0.01 px here).
+    scale, rows, width = 1e-4, 80, 13.3  # m per px, rows, band width (px).
+    H = np.array([[scale, 0, 0], [0, -scale, rows * scale], [0, 0, 1.0]])
+    errors = []
+    for phase in np.linspace(0.0, 1.0, 9):
+        top = 30.0 + phase
+        y = (rows - (top + 0.5 * width)) * scale
+        reference = line_stroke(
+            length=0.012, start=(0.006, y), width=width * scale
+        )
+        image = _band_image(top, top + width, 0.7)
+        widths, _ = measure_widths(
+            image,
+            H,
+            reference,
+            max_width=1.2 * width * scale,
+            blur=0.75 * scale,
+        )
+        errors.append(np.nanmedian(widths) / scale - width)
+    assert np.max(np.abs(errors)) < 0.004  # Pixels.
+
+
 def test_error_metric_by_hand():
     metric = error_metric([1.1e-3, np.nan, 0.6e-3], [1.0e-3, 1.0e-3, 0.7e-3])
     # |0.1| + |-0.1| mm over the two measured samples.

@@ -7,7 +7,9 @@ its tangent), mapped through the camera's homography:
   in the paper frame every quarter pixel; the paper's grey is read from the
   profile's outer ends and the ink's from its darkest part; each edge is
   where the profile crosses halfway between them, linearly interpolated.
-  Local levels make it robust to uneven light.
+  Local levels make it robust to uneven light. Wide strokes are read
+  again from the image smoothed to a blur of ``SMOOTHED_BLUR`` px, which
+  removes the aliasing of a sharp camera's edges.
 - ``contour``: the paper's pipeline: grey, an Otsu threshold, the stroke's
   contour (the largest), and the extent of the filled contour along the
   normal.
@@ -30,11 +32,29 @@ METHODS = ("subpixel", "contour")
 _log = logging.getLogger(__name__)
 #: Unmeasured samples, as a fraction, above which a warning is logged.
 LOST_WARNING = 0.05
-#: How grey-level profiles are sampled between pixel centres. Bicubic:
+#: How grey-level profiles of narrow strokes are sampled between pixel
+#: centres (see ``SMOOTHED_MIN_PIXELS`` for wide ones). Bicubic:
 #: bilinear sampling bends a sharp edge's profile by an amount that depends
 #: on where the edge falls within its pixel, which reads widths 0.05-0.1 px
 #: off in a pattern that follows the stroke's sub-pixel position.
 PROFILE_INTERPOLATION = cv2.INTER_CUBIC
+#: Strokes at least ``SMOOTHED_MIN_PIXELS`` wide are measured a second
+#: time, on profiles sampled by an exact cubic spline from the image
+#: smoothed to a total blur (Gaussian sigma, its own and the smoothing's)
+#: of ``SMOOTHED_BLUR`` px. A camera whose own blur is under a pixel
+#: aliases a sharp edge, and the halfway crossing then moves with where the
+#: edge falls within its pixel: 0.02 px of systematic width error on a
+#: stroke along the pixel rows. Smoothing first removes most of that, and
+#: bicubic sampling (Keys, a = -0.75) of a smoothed image reintroduces it,
+#: hence the spline. Narrower strokes keep the unsmoothed profiles: for
+#: them the blur's widening must be undone, and the less blur the better
+#: that goes.
+SMOOTHED_BLUR = 1.3
+SMOOTHED_MIN_PIXELS = 6.0
+#: Reference samples per smoothed window: each window is the bounding box
+#: of this many consecutive profiles, so a long stroke smooths a thin band
+#: of the image, not its whole bounding box.
+SMOOTHED_CHUNK = 32
 
 
 def _grey(image: np.ndarray, source: str) -> np.ndarray:
@@ -123,7 +143,8 @@ def measure_widths(
       blur: the image's blur as a Gaussian sigma (m of paper); by default
         read off the calibration markers (``layout``, default the standard
         sheet), and 0 where they are not in view. The subpixel method uses
-        it to undo the blur's widening of strokes a few pixels wide.
+        it to undo the blur's widening of strokes a few pixels wide, and to
+        smooth wide strokes' profiles up to ``SMOOTHED_BLUR``.
       layout: the marker layout, for the blur estimate.
 
     Returns:
@@ -153,20 +174,13 @@ def measure_widths(
     inside = (u >= 0) & (u <= cols - 1) & (v >= 0) & (v <= rows - 1)
     in_view = inside.all(axis=1)
     if method == "subpixel":
-        profiles = cv2.remap(
-            grey,
-            u.astype(np.float32),
-            v.astype(np.float32),
-            PROFILE_INTERPOLATION,
-        )
-        widths, left, right = _profile_widths(profiles, offsets)
         if blur is None:
             from drawing_drake.measurement.markers import MarkerLayout
 
             blur = estimate_blur(grey, H, layout or MarkerLayout())
-        corrected = correct_half_maximum(widths, blur)
-        grow = 0.5 * (corrected - widths)
-        widths, left, right = corrected, left - grow, right + grow
+        widths, left, right = _subpixel_widths(
+            grey, u, v, offsets, blur, px, in_view
+        )
     else:
         middle = u.shape[1] // 2
         mask = _stroke_mask(grey, u[:, middle], v[:, middle])
@@ -212,6 +226,66 @@ def measure_widths(
         axis=1,
     )
     return widths, edges
+
+
+def _subpixel_widths(grey, u, v, offsets, blur, px, in_view):
+    """Half-maximum widths of the profiles at pixels (``u``, ``v``) (rows:
+    samples), the blur's widening undone; wide strokes in view from
+    smoothed profiles (``SMOOTHED_MIN_PIXELS``). Returns (widths, left,
+    right), offsets along the normal (m)."""
+    profiles = cv2.remap(
+        grey,
+        u.astype(np.float32),
+        v.astype(np.float32),
+        PROFILE_INTERPOLATION,
+    )
+    widths, left, right = _undo_blur(*_profile_widths(profiles, offsets), blur)
+    wide = np.flatnonzero(in_view & (widths >= SMOOTHED_MIN_PIXELS * px))
+    if wide.size == 0:
+        return widths, left, right
+    smoothing = math.sqrt(max(SMOOTHED_BLUR**2 - (blur / px) ** 2, 0.0))
+    smoothed = _smoothed_profiles(grey, u[wide], v[wide], smoothing)
+    found = _undo_blur(
+        *_profile_widths(smoothed, offsets), math.hypot(blur, smoothing * px)
+    )
+    kept = np.isfinite(found[0])
+    for column, values in zip((widths, left, right), found, strict=True):
+        column[wide[kept]] = values[kept]
+    return widths, left, right
+
+
+def _undo_blur(widths, left, right, blur: float):
+    """Half-maximum widths and edges with the blur's widening undone."""
+    corrected = correct_half_maximum(widths, blur)
+    grow = 0.5 * (corrected - widths)
+    return corrected, left - grow, right + grow
+
+
+def _smoothed_profiles(grey, u, v, smoothing: float) -> np.ndarray:
+    """``grey`` at pixels (``u``, ``v``) (finite, in the image), smoothed by
+    a Gaussian of sigma ``smoothing`` (px) and sampled by a cubic spline;
+    each ``SMOOTHED_CHUNK`` rows from their own window of the image."""
+    from scipy.ndimage import map_coordinates
+
+    rows, cols = grey.shape
+    margin = int(math.ceil(4.0 * smoothing)) + 3
+    profiles = np.empty(u.shape, np.float32)
+    for first in range(0, len(u), SMOOTHED_CHUNK):
+        part = slice(first, first + SMOOTHED_CHUNK)
+        uu, vv = u[part], v[part]
+        c0 = max(int(np.floor(np.nanmin(uu))) - margin, 0)
+        r0 = max(int(np.floor(np.nanmin(vv))) - margin, 0)
+        c1 = min(int(np.ceil(np.nanmax(uu))) + margin + 1, cols)
+        r1 = min(int(np.ceil(np.nanmax(vv))) + margin + 1, rows)
+        window = grey[r0:r1, c0:c1]
+        if smoothing > 0:
+            window = cv2.GaussianBlur(
+                window, (0, 0), smoothing, borderType=cv2.BORDER_REPLICATE
+            )
+        profiles[part] = map_coordinates(
+            window, [vv - r0, uu - c0], order=3, mode="nearest"
+        )
+    return profiles
 
 
 def _profile_widths(profiles: np.ndarray, offsets: np.ndarray):
