@@ -128,6 +128,34 @@ def test_turning_in_place_paints_the_fan():
     assert canvas.covered_area() == pytest.approx(fan, rel=2e-3)
 
 
+def test_a_turn_paints_a_fan_symmetric_about_its_middle_heading():
+    # Each piece of a turn holds the ellipse at the piece's middle heading;
+    # at its end heading the fan would lean a piece ahead of the turn.
+    turn = math.pi / 2
+    samples = np.array(
+        [
+            [0.1, 0.1],
+            [0.1, 0.1],
+            [0.0, turn],
+            [ALPHA, ALPHA],
+            [BETA, BETA],
+            [1.0, 1.0],
+        ]
+    )
+    canvas = draw(samples)
+    res = canvas.resolution
+    x_min, _, _, y_max = canvas.extent
+    # Pixel (i, j) from the centre covers [i, i + 1] x [j, j + 1] (res);
+    # the mirror in the middle heading (45 deg) swaps i and j.
+    c0 = round((0.1 - x_min) / res)
+    r0 = round((y_max - 0.1) / res)
+    n = math.ceil(0.6 * ALPHA / res)
+    window = canvas.to_array((r0 - n, r0 + n), (c0 - n, c0 + n))
+    by_xy = window[::-1, :]  # rows now go up in y: [j + n, i + n].
+    assert by_xy.sum() > 0
+    assert np.max(np.abs(by_xy - by_xy.T)) < 1e-3
+
+
 def test_nothing_is_drawn_out_of_contact():
     canvas = draw(arc_samples(0.02, 1.0, 0.0, steps=50, contact=0.0))
     assert canvas.covered_area() == 0.0

@@ -188,11 +188,19 @@ def _sweep(canvas: CoverageCanvas, start, end) -> None:
     for k in range(1, pieces + 1):
         s = k / pieces
         point = (1 - s) * np.asarray(start[:2]) + s * np.asarray(end[:2])
-        heading = start[2] + s * turn
-        alpha = (1 - s) * start[3] + s * end[3]
-        beta = (1 - s) * start[4] + s * end[4]
+        # Each piece holds the ellipse as it is halfway along the piece;
+        # as it is at the piece's end, it would turn a whole piece early.
+        m = (k - 0.5) / pieces
+        heading = start[2] + m * turn
+        alpha = (1 - m) * start[3] + m * end[3]
+        beta = (1 - m) * start[4] + m * end[4]
         canvas.deposit_capsule(previous, point, alpha, beta, heading)
         previous = point
+    if pieces > 1:
+        # The ellipse as it ends the turn, which the pieces' middles miss.
+        canvas.deposit_capsule(
+            previous, previous, end[3], end[4], start[2] + turn
+        )
 
 
 class SpreadAxes(LeafSystem):
