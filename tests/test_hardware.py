@@ -2,9 +2,11 @@
 before and during motion, and strokes over loopback against the emulator
 with ur_rtde's own receiver. Loopback only; no robot."""
 
-import _thread
+import os
 import re
 import socket
+import subprocess
+import sys
 import threading
 
 import cv2
@@ -199,6 +201,11 @@ def test_a_killed_controller_stops_the_run_cleanly(blank_sheet):
     assert "connection" in run.stopped or "program stopped" in run.stopped
 
 
+_INTERRUPT = (
+    "import os, signal, time; time.sleep(1.5); os.kill({pid}, signal.SIGINT)"
+)
+
+
 def test_ctrl_c_during_a_stroke_stops_the_robot(blank_sheet):
     import rtde_receive
 
@@ -206,8 +213,16 @@ def test_ctrl_c_during_a_stroke_stops_the_robot(blank_sheet):
     scenario = _scenario(camera)
     plan, reference = _plan(scenario, length=0.06)
     with EmulatorProcess(MOTION):
-        threading.Timer(1.5, _thread.interrupt_main).start()
-        run = run_on_hardware(scenario, plan, reference, H)
+        # SIGINT from another process, as a terminal's Ctrl-C: a timer
+        # thread here may not run while ur_rtde holds the interpreter lock,
+        # and on a loaded machine it fired only after the stroke.
+        interrupter = subprocess.Popen(
+            [sys.executable, "-c", _INTERRUPT.format(pid=os.getpid())]
+        )
+        try:
+            run = run_on_hardware(scenario, plan, reference, H)
+        finally:
+            interrupter.wait()
         assert run.stopped == "interrupted (Ctrl-C)"
         receiver = rtde_receive.RTDEReceiveInterface("127.0.0.1")
         try:
