@@ -289,6 +289,8 @@ def _smoothed_profiles(grey, u, v, smoothing: float) -> np.ndarray:
 
 
 def _profile_widths(profiles: np.ndarray, offsets: np.ndarray):
+    """Half-maximum widths (m) of ``profiles`` (rows: samples, along
+    ``offsets``), with the left and right edges; NaN where none is found."""
     count, length = profiles.shape
     ends = max(4, length // 10)
     paper = np.median(
@@ -300,50 +302,55 @@ def _profile_widths(profiles: np.ndarray, offsets: np.ndarray):
     ink = smooth[np.arange(count), darkest]
     contrast = paper - ink
     noise = np.std(profiles[:, :ends], axis=1) + 1.0
-    found = contrast > 6.0 * noise
-    level = paper - 0.5 * contrast
+    rows = np.flatnonzero(contrast > 6.0 * noise)
     widths = np.full(count, np.nan)
     left = np.full(count, np.nan)
     right = np.full(count, np.nan)
-    for k in np.flatnonzero(found):
-        p, centre = profiles[k], darkest[k]
-        crossings = _crossings(p, offsets, centre, level[k])
-        if crossings is None:
-            continue
-        # Second pass: the ink's grey from the raw profile over the band's
-        # middle third (a smoothed minimum is too shallow on a band only a
-        # few pixels wide, which would widen it).
-        a, b = crossings
-        middle = (offsets > a + (b - a) / 3) & (offsets < b - (b - a) / 3)
-        if middle.sum() >= 3:
-            ink_level = float(np.mean(p[middle]))
-        else:
-            window = p[max(centre - 1, 0) : centre + 2]
-            ink_level = float(np.min(window))
-        crossings = _crossings(p, offsets, centre, 0.5 * (paper[k] + ink_level))
-        if crossings is None:
-            continue
-        left[k], right[k] = crossings
-        widths[k] = crossings[1] - crossings[0]
+    p, centre = profiles[rows], darkest[rows]
+    a, b = _crossings(p, offsets, centre, paper[rows] - 0.5 * contrast[rows])
+    # Second pass: the ink's grey from the raw profile over the band's
+    # middle third (a smoothed minimum is too shallow on a band only a few
+    # pixels wide, which would widen it).
+    third = (b - a) / 3
+    with np.errstate(invalid="ignore"):
+        middle = (offsets > (a + third)[:, None]) & (
+            offsets < (b - third)[:, None]
+        )
+    taken = middle.sum(axis=1)
+    mean = np.where(middle, p, 0.0).sum(axis=1) / np.maximum(taken, 1)
+    near = np.clip(centre[:, None] + np.array([-1, 0, 1]), 0, length - 1)
+    lowest = np.take_along_axis(p, near, axis=1).min(axis=1)
+    ink_level = np.where(taken >= 3, mean, lowest)
+    a, b = _crossings(p, offsets, centre, 0.5 * (paper[rows] + ink_level))
+    left[rows], right[rows], widths[rows] = a, b, b - a
     return widths, left, right
 
 
 def _crossings(p, offsets, centre, threshold):
-    """Offsets where profile ``p`` rises through ``threshold`` either side of
-    ``centre``, linearly interpolated; None where it does not."""
-    above = np.flatnonzero(p[:centre] > threshold)
-    below = np.flatnonzero(p[centre:] > threshold)
-    if above.size == 0 or below.size == 0:
-        return None
-    i = above[-1]  # p[i] > threshold >= p[i + 1]
-    j = centre + below[0]  # p[j - 1] <= threshold < p[j]
-    a = offsets[i] + (p[i] - threshold) / (p[i] - p[i + 1]) * (
-        offsets[i + 1] - offsets[i]
-    )
-    b = offsets[j - 1] + (threshold - p[j - 1]) / (p[j] - p[j - 1]) * (
-        offsets[j] - offsets[j - 1]
-    )
-    return a, b
+    """Per row of ``p``, the offsets where it rises through ``threshold``
+    either side of ``centre``, linearly interpolated; NaN where it does
+    not (or where ``threshold`` is NaN)."""
+    length = p.shape[1]
+    index = np.arange(length)
+    with np.errstate(invalid="ignore"):
+        above = p > threshold[:, None]
+    before = above & (index < centre[:, None])
+    after = above & (index >= centre[:, None])
+    found = before.any(axis=1) & after.any(axis=1)
+    i = length - 1 - np.argmax(before[:, ::-1], axis=1)  # p[i] > threshold
+    i = np.minimum(i, length - 2)
+    j = np.maximum(np.argmax(after, axis=1), 1)  # p[j] > threshold
+    rows = np.arange(len(p))
+    pi, pi1 = p[rows, i], p[rows, i + 1]
+    pj1, pj = p[rows, j - 1], p[rows, j]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a = offsets[i] + (pi - threshold) / (pi - pi1) * (
+            offsets[i + 1] - offsets[i]
+        )
+        b = offsets[j - 1] + (threshold - pj1) / (pj - pj1) * (
+            offsets[j] - offsets[j - 1]
+        )
+    return np.where(found, a, np.nan), np.where(found, b, np.nan)
 
 
 def _stroke_mask(grey: np.ndarray, u, v) -> np.ndarray:
