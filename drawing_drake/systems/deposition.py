@@ -134,7 +134,8 @@ class Deposition(LeafSystem):
         """Lay the pending samples; returns (canvas, last sample laid)."""
         last = context.get_discrete_state(self._last_index).value()
         previous = last[:_SAMPLE] if last[-1] else None
-        for sample in self._pending(context):
+        samples = self._pending(context)
+        for k, sample in enumerate(samples):
             if sample[5]:
                 if canvas is None:
                     canvas = copy.deepcopy(
@@ -143,9 +144,17 @@ class Deposition(LeafSystem):
                         ).get_value()
                     )
                 if previous is not None and previous[5]:
-                    _sweep(canvas, previous, sample)
+                    pieces = _sweep(canvas, previous, sample)
                 else:
-                    _sweep(canvas, sample, sample)
+                    pieces = _sweep(canvas, sample, sample)
+                last_laid = k == len(samples) - 1 or not samples[k + 1][5]
+                if pieces > 1 and last_laid:
+                    # The pieces hold the ellipse at their middle headings,
+                    # so the next sweep's first piece, if any, covers where
+                    # a turn ends; else the ellipse there is laid whole.
+                    canvas.deposit_capsule(
+                        sample[:2], sample[:2], sample[3], sample[4], sample[2]
+                    )
             previous = sample
         return canvas, previous
 
@@ -170,8 +179,9 @@ class Deposition(LeafSystem):
         output.set_value(canvas)
 
 
-def _sweep(canvas: CoverageCanvas, start, end) -> None:
-    """Paint the union of ellipses from ``start`` to ``end``.
+def _sweep(canvas: CoverageCanvas, start, end) -> int:
+    """Paint the union of ellipses from ``start`` to ``end``; returns the
+    pieces it took (each holding the ellipse at its middle).
 
     ``start``, ``end``: [x, y, heading, alpha, beta, ...]. The heading is
     taken modulo pi (an ellipse is symmetric), the shortest way round.
@@ -196,11 +206,7 @@ def _sweep(canvas: CoverageCanvas, start, end) -> None:
         beta = (1 - m) * start[4] + m * end[4]
         canvas.deposit_capsule(previous, point, alpha, beta, heading)
         previous = point
-    if pieces > 1:
-        # The ellipse as it ends the turn, which the pieces' middles miss.
-        canvas.deposit_capsule(
-            previous, previous, end[3], end[4], start[2] + turn
-        )
+    return pieces
 
 
 class SpreadAxes(LeafSystem):
