@@ -8,9 +8,17 @@ measures. Whatever ends the run (the last sample, a safety stop, a lost
 connection, an exception or Ctrl-C) the arm is stopped and what was logged
 is kept: a stopped run's log holds the samples it reached, and its notes
 say why it stopped.
+
+Ctrl-C is caught by the run's own SIGINT handler, which only sets a flag
+that the loop reads at every plan sample (8 ms at the paper's rate). A
+KeyboardInterrupt raised inside a library call could be lost to that
+library's error handling; a flag cannot.
 """
 
+import contextlib
 import dataclasses as dc
+import signal
+import threading
 import time
 
 import numpy as np
@@ -79,27 +87,30 @@ def run_on_hardware(
     count = len(plan)
     pose, wrench = np.zeros((count, 6)), np.zeros((count, 6))
     reached, stopped = 0, ""
-    try:
-        session.connect()
-        simulator.Initialize()
-        epsilon = 1e-3 * trajectory.dt
-        for k, t in enumerate(trajectory.t):
-            simulator.AdvanceTo(float(t) + epsilon)
-            i = k - trajectory.draw_start
-            if 0 <= i < count:
-                pose[i] = hardware.GetOutputPort(
-                    station.TCP_POSE_MEASURED
-                ).Eval(hardware_context)
-                wrench[i] = hardware.GetOutputPort(
-                    station.TCP_FORCE_MEASURED
-                ).Eval(hardware_context)
-                reached = i + 1
-    except SafetyStop as stop:
-        stopped = stop.reason
-    except KeyboardInterrupt:
-        stopped = "interrupted (Ctrl-C)"
-    finally:
-        session.stop()
+    with _ctrl_c_flag() as interrupted:
+        try:
+            session.connect()
+            simulator.Initialize()
+            epsilon = 1e-3 * trajectory.dt
+            for k, t in enumerate(trajectory.t):
+                if interrupted.is_set():
+                    raise KeyboardInterrupt
+                simulator.AdvanceTo(float(t) + epsilon)
+                i = k - trajectory.draw_start
+                if 0 <= i < count:
+                    pose[i] = hardware.GetOutputPort(
+                        station.TCP_POSE_MEASURED
+                    ).Eval(hardware_context)
+                    wrench[i] = hardware.GetOutputPort(
+                        station.TCP_FORCE_MEASURED
+                    ).Eval(hardware_context)
+                    reached = i + 1
+        except SafetyStop as stop:
+            stopped = stop.reason
+        except KeyboardInterrupt:
+            stopped = "interrupted (Ctrl-C)"
+        finally:
+            session.stop()
     if reached < 2:
         return HardwareRun(None, check, stopped or "no plan sample reached")
     # The arm has lifted off; let it and the camera settle.
@@ -135,6 +146,21 @@ def run_on_hardware(
         widths={"t": ref.t, "x": ref.x, "y": ref.y, "width": widths},
     )
     return HardwareRun(log, check, stopped)
+
+
+@contextlib.contextmanager
+def _ctrl_c_flag():
+    """An Event that SIGINT sets while the block runs (from the main
+    thread; elsewhere SIGINT keeps raising KeyboardInterrupt)."""
+    interrupted = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield interrupted
+        return
+    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.set())
+    try:
+        yield interrupted
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _first(plan: Plan, count: int) -> Plan:
