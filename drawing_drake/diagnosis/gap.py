@@ -9,7 +9,7 @@ residual's moving average over ``WINDOW`` samples (0.2 s at the paper's
 8 ms), less the noise that average keeps (its variance over the samples
 averaged), ``sqrt(max(mean(m^2 - noise^2 / n), 0))``. Averaging first keeps
 the noise's own scatter out of the gap: on the raw residual, a 30 mN
-sensor's sampling scatter alone reads as a 5-10 mN "gap" on eight runs;
+sensor's sampling scatter alone reads as a "gap" of up to 9 mN on eight runs;
 on the averaged one, 1-2 mN. A gap is significant when it exceeds the
 signal's floor: the smallest systematic error a lab can resolve and act on
 (``FLOOR``), which is an instrument property, not a tuning knob:
