@@ -59,6 +59,20 @@ def arc_samples(radius, sweep, psi, steps=300, contact=1.0):
     )
 
 
+def turn_in_place(turn):
+    """Two samples at (0.1, 0.1) m whose heading turns from 0 to ``turn``."""
+    return np.array(
+        [
+            [0.1, 0.1],
+            [0.1, 0.1],
+            [0.0, turn],
+            [ALPHA, ALPHA],
+            [BETA, BETA],
+            [1.0, 1.0],
+        ]
+    )
+
+
 def test_ports():
     dut = Deposition(DepositionConfig(), DT)
     assert {
@@ -105,17 +119,7 @@ def test_arc_area_is_an_annular_sector_plus_caps(psi):
 
 def test_turning_in_place_paints_the_fan():
     turn = math.pi / 2
-    samples = np.array(
-        [
-            [0.1, 0.1],
-            [0.1, 0.1],
-            [0.0, turn],
-            [ALPHA, ALPHA],
-            [BETA, BETA],
-            [1.0, 1.0],
-        ]
-    )
-    canvas = draw(samples)
+    canvas = draw(turn_in_place(turn))
     # Independent value: the union of rotated ellipses in polar form,
     # area = 1/2 integral of max over the turn of rho(theta - phi)^2.
     a, b = ALPHA / 2, BETA / 2
@@ -132,17 +136,7 @@ def test_a_turn_paints_a_fan_symmetric_about_its_middle_heading():
     # Each piece of a turn holds the ellipse at the piece's middle heading;
     # at its end heading the fan would lean a piece ahead of the turn.
     turn = math.pi / 2
-    samples = np.array(
-        [
-            [0.1, 0.1],
-            [0.1, 0.1],
-            [0.0, turn],
-            [ALPHA, ALPHA],
-            [BETA, BETA],
-            [1.0, 1.0],
-        ]
-    )
-    canvas = draw(samples)
+    canvas = draw(turn_in_place(turn))
     res = canvas.resolution
     x_min, _, _, y_max = canvas.extent
     # Pixel (i, j) from the centre covers [i, i + 1] x [j, j + 1] (res);
