@@ -60,6 +60,12 @@ def _is_numeric(value) -> bool:
     return False
 
 
+def _numerics(*values):
+    """``math`` when every value is a Python number (the systems' per-step
+    path, where numpy's per-call cost dominates), else ``numpy``."""
+    return math if all(type(v) in _FAST for v in values) else np
+
+
 def _maximum(a, b):
     """Elementwise max of two values of any supported scalar type."""
     if _is_numeric(a) and _is_numeric(b):
@@ -133,6 +139,9 @@ def _require(name, value, *, unit="", at_least=None, above=None, below=None):
 def _check_section(m, gamma) -> None:
     _require("m", m, above=0)
     _require("gamma", gamma, unit="rad", at_least=0, below=np.pi / 2)
+    if type(m) in _FAST and type(gamma) in _FAST:
+        if abs(math.tan(gamma)) < m:
+            return
     if _is_numeric(m) and _is_numeric(gamma):
         a = np.tan(np.asarray(gamma, dtype=float))
         if np.any(np.abs(a) >= m):
@@ -164,10 +173,11 @@ def ellipse_axes(d, m, gamma):
     """
     _require("d", d, unit="m", at_least=0)
     _check_section(m, gamma)
-    a = np.tan(gamma)
+    numerics = _numerics(d, m, gamma)
+    a = numerics.tan(gamma)
     denominator = m * m - a * a
-    alpha = 2.0 * m * np.sqrt(1.0 + a * a) * d / denominator
-    beta = 2.0 * d / np.sqrt(denominator)
+    alpha = 2.0 * m * numerics.sqrt(1.0 + a * a) * d / denominator
+    beta = 2.0 * d / numerics.sqrt(denominator)
     return alpha, beta
 
 

@@ -181,37 +181,62 @@ class WorldConfig:
 
 
 def surface_height(x, y, effect: SurfaceHeight | None):
-    """Paper surface height z (m) in P at (x, y) (m); 0 when flat."""
+    """Paper surface height z (m) in P at (x, y) (m); 0 when flat.
+
+    Floats give a float (the contact's path at every plant step); anything
+    else gives an array.
+    """
+    if type(x) is float and type(y) is float:
+        return 0.0 if effect is None else _height(x, y, effect, math)
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
     if effect is None:
         return np.zeros(np.broadcast(x, y).shape)
+    return _height(x, y, effect, np)
+
+
+def _height(x, y, effect: SurfaceHeight, numerics):
+    """The surface's tilt, warp and bumps; ``numerics`` (math or numpy)
+    supplies exp."""
     dx, dy = x - effect.origin[0], y - effect.origin[1]
     z = effect.slope[0] * dx + effect.slope[1] * dy
     z = z + 0.5 * effect.curvature * (dx * dx + dy * dy)
     for bump in effect.bumps:
         r2 = (x - bump.center[0]) ** 2 + (y - bump.center[1]) ** 2
-        z = z + bump.height * np.exp(-0.5 * r2 / bump.radius**2)
+        z = z + bump.height * numerics.exp(-0.5 * r2 / bump.radius**2)
     return z
 
 
 def normal_force(penetration, theta, theta0, nonlinearity=None):
     """True normal force (N) for ``penetration`` = z_surface - z (m).
 
-    Zero out of contact (penetration <= 0) and never negative.
+    Zero out of contact (penetration <= 0) and never negative. A float
+    gives a float (the contact's path at every plant step); anything else
+    gives an array.
     """
+    if type(penetration) is float:
+        if not penetration > 0:
+            return 0.0
+        law = _pressing_force(penetration, theta, theta0, nonlinearity, math)
+        return max(law, 0.0)
     delta = np.asarray(penetration, dtype=float)
     inside = delta > 0
     depth = np.where(inside, delta, 0.0)
+    force = _pressing_force(depth, theta, theta0, nonlinearity, np)
+    return np.where(inside, np.maximum(force, 0.0), 0.0)
+
+
+def _pressing_force(depth, theta, theta0, nonlinearity, numerics):
+    """The law in contact, before clipping at 0; ``numerics`` (math or
+    numpy) supplies tanh."""
     if isinstance(nonlinearity, Stiffening):
         r = nonlinearity.reference_depth
-        force = theta0 - theta * r * (depth / r) ** nonlinearity.exponent
-    else:
-        force = theta0 - theta * depth
-        if isinstance(nonlinearity, Saturating):
-            cap = nonlinearity.max_force
-            force = cap * np.tanh(force / cap)
-    return np.where(inside, np.maximum(force, 0.0), 0.0)
+        return theta0 - theta * r * (depth / r) ** nonlinearity.exponent
+    force = theta0 - theta * depth
+    if isinstance(nonlinearity, Saturating):
+        cap = nonlinearity.max_force
+        force = cap * numerics.tanh(force / cap)
+    return force
 
 
 def validate_world(world: WorldConfig) -> None:

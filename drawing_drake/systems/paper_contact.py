@@ -71,10 +71,8 @@ class PaperContact(LeafSystem):
         self._body_index = tcp_frame.body().index()
         self._X_BT = tcp_frame.GetFixedPoseInBodyFrame()
         self._p_BT = self._X_BT.translation().copy()
-        self._R_BT = self._X_BT.rotation().matrix().copy()
-        self._R_PW = X_WP.rotation().matrix().T.copy()
-        self._p_WP = X_WP.translation().copy()
-        self._normal_W = X_WP.rotation().matrix()[:, 2].copy()
+        self._X_PW = X_WP.inverse()
+        self._normal_W = X_WP.rotation().matrix()[:, 2].tolist()
         self._theta = world.theta
         self._theta0 = world.theta0
         self._damping = world.contact_damping
@@ -104,6 +102,10 @@ class PaperContact(LeafSystem):
             tickets,
         )
         after = {self._cache.ticket()}
+        self._applied = ExternallyAppliedSpatialForce()
+        self._applied.body_index = self._body_index
+        self._applied.p_BoBq_B = self._p_BT
+        self._zero = np.zeros(3)
         self.DeclareAbstractOutputPort(
             "applied_spatial_force",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
@@ -131,65 +133,55 @@ class PaperContact(LeafSystem):
         return calc
 
     def _calc_contact(self, context, value) -> None:
-        # Plain numpy: this runs at every plant step.
+        # Python floats and Drake's own transforms: this runs at every
+        # plant step, where numpy's per-call cost on 3-vectors dominates.
         X_WB = self._poses_port.Eval(context)[self._body_index]
-        R_WB = X_WB.rotation().matrix()
-        p_BT_W = R_WB @ self._p_BT
-        p_PT = self._R_PW @ (X_WB.translation() + p_BT_W - self._p_WP)
-        surface = 0.0
-        if self._surface is not None:
-            surface = float(surface_height(p_PT[0], p_PT[1], self._surface))
-        penetration = surface - p_PT[2]
+        X_PT = self._X_PW @ X_WB @ self._X_BT
+        x, y, z = X_PT.translation().tolist()
+        surface = surface_height(x, y, self._surface)
+        penetration = surface - z
         if self._recession is not None:
             worn = self._depth_port.Eval(context)[0] - self._initial_depth
-            penetration -= self._recession * worn
+            penetration -= self._recession * float(worn)
         force = 0.0
         if penetration > 0:
             V_WB = self._velocities_port.Eval(context)[self._body_index]
-            w, r = V_WB.rotational(), p_BT_W
-            v_WT = V_WB.translational() + np.array(
-                [
-                    w[1] * r[2] - w[2] * r[1],
-                    w[2] * r[0] - w[0] * r[2],
-                    w[0] * r[1] - w[1] * r[0],
-                ]
+            wx, wy, wz = V_WB.rotational().tolist()
+            vx, vy, vz = V_WB.translational().tolist()
+            rx, ry, rz = X_WB.rotation().multiply(self._p_BT).tolist()
+            nx, ny, nz = self._normal_W
+            # n . (v + w x r): the tip's speed out of the paper.
+            outward = (
+                nx * (vx + wy * rz - wz * ry)
+                + ny * (vy + wz * rx - wx * rz)
+                + nz * (vz + wx * ry - wy * rx)
             )
-            outward = float(self._normal_W @ v_WT)
-            force = float(
-                normal_force(
-                    penetration, self._theta, self._theta0, self._nonlinearity
-                )
+            force = normal_force(
+                penetration, self._theta, self._theta0, self._nonlinearity
             )
             force = max(force - self._damping * outward, 0.0)
-        f_W = force * self._normal_W
         # The lean: the pencil's axis (T's z), else T's x, projected on P.
-        R_PT = self._R_PW @ R_WB @ self._R_BT
-        axis = (
-            R_PT[:, 2]
-            if math.hypot(R_PT[0, 2], R_PT[1, 2]) > 1e-9
-            else R_PT[:, 0]
-        )
-        heading = math.atan2(axis[1], axis[0])
-        contact = 1.0 if penetration > 0 else 0.0
-        value.set_value(
-            np.array([force, *f_W, contact, p_PT[0], p_PT[1], p_PT[2], heading])
-        )
+        R_PT = X_PT.rotation().matrix()
+        ax, ay = R_PT.item(0, 2), R_PT.item(1, 2)
+        if math.hypot(ax, ay) <= 1e-9:
+            ax, ay = R_PT.item(0, 0), R_PT.item(1, 0)
+        nx, ny, nz = self._normal_W
+        value.get_mutable_value()[:] = (
+            force, force * nx, force * ny, force * nz,
+            1.0 if penetration > 0 else 0.0,
+            x, y, z, math.atan2(ay, ax),
+        )  # fmt: skip
 
     def _calc_applied(self, context, output) -> None:
         values = self._cache.Eval(context)
-        applied = ExternallyAppliedSpatialForce()
-        applied.body_index = self._body_index
-        applied.p_BoBq_B = self._X_BT.translation()
-        applied.F_Bq_W = SpatialForce(np.zeros(3), values[[_FX, _FY, _FZ]])
-        output.set_value([applied])
+        self._applied.F_Bq_W = SpatialForce(self._zero, values[_FX : _FZ + 1])
+        output.set_value([self._applied])
 
 
 def penetration_at(world: WorldConfig, p_PT) -> float:
     """Penetration (m) of a tip at ``p_PT`` into the world's paper."""
-    surface = float(
-        surface_height(p_PT[0], p_PT[1], world.effects.surface_height)
-    )
-    return surface - float(p_PT[2])
+    x, y, z = (float(v) for v in p_PT)
+    return surface_height(x, y, world.effects.surface_height) - z
 
 
 __all__ = ["PaperContact", "penetration_at"]
