@@ -110,25 +110,25 @@ class Deposition(LeafSystem):
         return values[: _SAMPLE * count].reshape(count, _SAMPLE)
 
     def _sample(self, context, discrete_state) -> None:
-        values = context.get_discrete_state(self._pending_index).value().copy()
-        count = int(values[-1])
+        pending = context.get_discrete_state(self._pending_index).value()
+        count = int(pending[-1])
         if count >= self._batch:
             raise RuntimeError(
                 "Deposition: a sample found the batch full; the commit event "
                 "did not run first."
             )
-        pose = self._pose_port.Eval(context)
-        axes = self._axes_port.Eval(context)
-        contact = (
-            1.0 if float(self._contact_port.Eval(context)[0]) > 0.5 else 0.0
-        )
-        values[_SAMPLE * count : _SAMPLE * (count + 1)] = [
-            pose[0], pose[1], pose[2], axes[0], axes[1], contact,
-        ]  # fmt: skip
+        x, y, heading = self._pose_port.Eval(context).tolist()
+        alpha, beta = self._axes_port.Eval(context).tolist()
+        contact = 1.0 if self._contact_port.Eval(context).item(0) > 0.5 else 0.0
+        # The update starts from the current state; only this sample's
+        # slot and the count change.
+        values = discrete_state.get_mutable_vector(
+            self._pending_index
+        ).get_mutable_value()
+        values[_SAMPLE * count : _SAMPLE * (count + 1)] = (
+            x, y, heading, alpha, beta, contact,
+        )  # fmt: skip
         values[-1] = count + 1
-        discrete_state.get_mutable_vector(self._pending_index).SetFromVector(
-            values
-        )
 
     def _lay(self, context, canvas: CoverageCanvas | None):
         """Lay the pending samples; returns (canvas, last sample laid)."""

@@ -130,13 +130,15 @@ class MeasuredTip(LeafSystem):
     def __init__(self, X_BP: RigidTransform):
         super().__init__()
         self._X_PB = X_BP.inverse()
+        self._R_PB = self._X_PB.rotation().matrix().copy()
+        self._p_PB = self._X_PB.translation().copy()
         self._normal_B = X_BP.rotation().matrix()[:, 2].copy()
         self._pose_port = self.DeclareVectorInputPort("tcp_pose", 6)
         self._force_port = self.DeclareVectorInputPort("tcp_force", 6)
         self.DeclareVectorOutputPort(
             "tip_position",
             3,
-            lambda c, o: o.SetFromVector(self._X_PT(c).translation()),
+            self._calc_position,
             prerequisites_of_calc={self._pose_port.ticket()},
         )
         self.DeclareVectorOutputPort(
@@ -154,6 +156,12 @@ class MeasuredTip(LeafSystem):
 
     def _X_PT(self, context) -> RigidTransform:
         return self._X_PB @ frames.from_ur_pose(self._pose_port.Eval(context))
+
+    def _calc_position(self, context, output) -> None:
+        # The position alone needs no rotation: the estimator reads it at
+        # every wear update.
+        p_BT = self._pose_port.Eval(context)[:3]
+        output.SetFromVector(self._R_PB @ p_BT + self._p_PB)
 
     def _calc_force(self, context, output) -> None:
         force = self._force_port.Eval(context)[:3]

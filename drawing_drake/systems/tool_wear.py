@@ -132,16 +132,19 @@ class ToolWear(LeafSystem):
         return context.get_discrete_state(self._depth_index).GetAtIndex(0)
 
     def _update(self, context, discrete_state) -> None:
-        old = context.get_discrete_state(self._memory_index).value()
+        # Python floats: numpy scalars would take wear_step's array checks.
+        old_x, old_y, old_force, has_previous = (
+            context.get_discrete_state(self._memory_index).value().tolist()
+        )
         depth = self._depth(context)
-        position = self._position_port.Eval(context)
-        force = max(float(self._force_port.Eval(context)[0]), 0.0)
-        if old[_HAS_PREVIOUS]:
-            distance = math.hypot(position[0] - old[_X], position[1] - old[_Y])
+        x, y = self._position_port.Eval(context)[:2].tolist()
+        force = max(self._force_port.Eval(context).item(0), 0.0)
+        if has_previous:
+            distance = math.hypot(x - old_x, y - old_y)
             law = self._wear_law
             depth = tool.wear_step(
                 depth,
-                old[_FORCE],
+                old_force,
                 distance,
                 self._K_d,
                 force_exponent=law.force_exponent,
@@ -153,7 +156,7 @@ class ToolWear(LeafSystem):
             0, depth
         )
         discrete_state.get_mutable_vector(self._memory_index).SetFromVector(
-            [position[0], position[1], force, 1.0]
+            [x, y, force, 1.0]
         )
 
     def _calc_axes(self, context, output: BasicVector) -> None:
