@@ -155,21 +155,35 @@ class CoverageCanvas:
             return
         xs = self._x_min + (np.arange(col_lo, col_hi) + 0.5) * res
         ys = self._y_max - (np.arange(row_lo, row_hi) + 0.5) * res
-        dx = xs[np.newaxis, :] - x0
-        dy = ys[:, np.newaxis] - y0
+        dx, dy = xs - x0, ys - y0
         # Pixel centres and the move, in the ellipse's axes scaled to a unit
-        # circle: there the swept region is a capsule of radius 1.
-        u = (dx * cos_h + dy * sin_h) / a
-        v = (-dx * sin_h + dy * cos_h) / b
+        # circle: there the swept region is a capsule of radius 1. Each
+        # coordinate is linear in dx and dy: one outer sum per pixel.
+        u = np.add.outer(dy * (sin_h / a), dx * (cos_h / a))
+        v = np.add.outer(dy * (cos_h / b), dx * (-sin_h / b))
         su = ((x1 - x0) * cos_h + (y1 - y0) * sin_h) / a
         sv = (-(x1 - x0) * sin_h + (y1 - y0) * cos_h) / b
         length2 = su * su + sv * sv
         if length2 > 0:
-            t = np.clip((u * su + v * sv) / length2, 0.0, 1.0)
-            wu, wv = u - t * su, v - t * sv
-        else:
-            wu, wv = u, v
-        r = np.maximum(np.sqrt(wu * wu + wv * wv), 1e-12)
+            # t = (u su + v sv) / |s|^2, the nearest point of the move.
+            t = np.add.outer(
+                dy * ((sin_h / a * su + cos_h / b * sv) / length2),
+                dx * ((cos_h / a * su - sin_h / b * sv) / length2),
+            )
+            np.clip(t, 0.0, 1.0, out=t)
+            u -= t * su
+            v -= t * sv
+        r2 = u * u + v * v
+        # Only pixels near the edge are cut: |grad r| <= 1 / min(a, b), and
+        # a square's centre more than sqrt(2) / 2 px from a straight edge
+        # lies wholly on one side of it.
+        band = 0.71 * res / min(a, b)
+        inner, outer = 1.0 - band, 1.0 + band
+        inside = r2 <= inner * inner if inner > 0 else np.zeros(r2.shape, bool)
+        coverage = inside.astype(np.float32)
+        edge = np.flatnonzero((r2 < outer * outer) & ~inside)
+        wu, wv = u.flat[edge], v.flat[edge]
+        r = np.maximum(np.sqrt(r2.flat[edge]), 1e-12)
         # The edge's normal in P is grad r; the signed distance to the edge
         # is, to first order, (r - 1) / |grad r|.
         gu, gv = wu / (a * r), wv / (b * r)
@@ -177,8 +191,8 @@ class CoverageCanvas:
         normal_x = np.abs(gu * cos_h - gv * sin_h) / grad
         normal_y = np.abs(gu * sin_h + gv * cos_h) / grad
         depth = (1.0 - r) / (grad * res)
-        coverage = _square_cut_fraction(depth, normal_x, normal_y)
-        self._merge(row_lo, col_lo, coverage.astype(np.float32))
+        coverage.flat[edge] = _square_cut_fraction(depth, normal_x, normal_y)
+        self._merge(row_lo, col_lo, coverage)
 
     def _merge(self, row0: int, col0: int, patch: np.ndarray) -> None:
         """Union ``patch`` into the raster at (row0, col0) by pixelwise max."""
