@@ -20,9 +20,7 @@ import numpy as np
 from pydrake.common import MemoryFile
 from pydrake.geometry import (
     Box,
-    CollisionFilterDeclaration,
     Cylinder,
-    GeometrySet,
     InMemoryMesh,
     Mesh,
     MeshcatVisualizer,
@@ -261,13 +259,12 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
     plant.set_gravity_enabled(ur5e, False)
     plant.Finalize()
     plant.SetDefaultPositions(ur5e, scenario.robot.initial_position)
-    # Contact is the paper's law alone; geometry is for display and checks.
-    everything = GeometrySet(
-        scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity)
-    )
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(everything)
-    )
+    # Contact is the paper's law alone: proximity geometry would only cost
+    # the plant a collision query at every step.
+    for geometry in scene_graph.model_inspector().GetAllGeometryIds(
+        Role.kProximity
+    ):
+        scene_graph.RemoveRole(plant.get_source_id(), geometry, Role.kProximity)
 
     # Control: command -> (latency) -> desired state.
     interpolator = builder.AddNamedSystem(
