@@ -49,6 +49,39 @@ def test_single_ellipse_area():
     )
 
 
+@pytest.mark.parametrize("resolution", [2e-5, 2e-4])
+def test_each_pixel_is_its_covered_fraction(resolution):
+    # Only pixels near the edge are cut; every other one must be whole or
+    # empty. A 16 x 16 supersampling of the swept region is the reference;
+    # at 0.2 mm the ellipse is a few pixels across.
+    x_min, y_max = 0.0032, 0.0066
+    canvas = CoverageCanvas([x_min, 0.0042, 0.0062, y_max], resolution)
+    p0, p1 = np.array([0.004, 0.005]), np.array([0.0052, 0.0057])
+    canvas.deposit_capsule(p0, p1, ALPHA, BETA, 0.4)
+    coverage = canvas.to_array()
+    rows, cols = np.nonzero(np.ones_like(coverage))
+    sub = (np.arange(16) + 0.5) / 16
+    xs = x_min + (cols[:, None, None] + sub[None, None, :]) * resolution
+    ys = y_max - (rows[:, None, None] + sub[None, :, None]) * resolution
+    dx, dy = np.broadcast_arrays(xs - p0[0], ys - p0[1])
+    c, s = math.cos(0.4), math.sin(0.4)
+
+    def unit(x, y):  # the ellipse's axes scaled to a unit circle
+        return (x * c + y * s) / (ALPHA / 2), (-x * s + y * c) / (BETA / 2)
+
+    u, v = unit(dx, dy)
+    su, sv = unit(*(p1 - p0))
+    t = np.clip((u * su + v * sv) / (su * su + sv * sv), 0.0, 1.0)
+    u, v = u - t * su, v - t * sv
+    reference = (u * u + v * v <= 1.0).mean(axis=(1, 2)).reshape(coverage.shape)
+    assert np.abs(coverage - reference).max() < 0.06
+    partial = (coverage > 0) & (coverage < 1)
+    assert partial.sum() > 4
+    whole = (reference == 1.0) | (reference == 0.0)
+    # Away from the edge the raster is exact.
+    assert np.all(coverage[whole & ~partial] == reference[whole & ~partial])
+
+
 def test_cross_section_width_is_the_swept_width():
     canvas = CoverageCanvas(SHEET, 2e-5)
     heading, psi = 0.4, 0.7
