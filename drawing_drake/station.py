@@ -125,6 +125,19 @@ def add_ur5e_with_pencil(plant: MultibodyPlant, scenario: Scenario):
     return instance, tcp
 
 
+def remove_proximity(plant: MultibodyPlant, scene_graph) -> None:
+    """Drop the proximity role of every geometry of ``plant``.
+
+    The station's contact is the paper's law alone (``PaperContact``); with
+    proximity geometry the plant would still run a collision query at every
+    step, filtered or not.
+    """
+    for geometry in scene_graph.model_inspector().GetAllGeometryIds(
+        Role.kProximity
+    ):
+        scene_graph.RemoveRole(plant.get_source_id(), geometry, Role.kProximity)
+
+
 def _holder_inertia(mass, length):
     from pydrake.multibody.tree import SpatialInertia
 
@@ -259,12 +272,7 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
     plant.set_gravity_enabled(ur5e, False)
     plant.Finalize()
     plant.SetDefaultPositions(ur5e, scenario.robot.initial_position)
-    # Contact is the paper's law alone: proximity geometry would only cost
-    # the plant a collision query at every step.
-    for geometry in scene_graph.model_inspector().GetAllGeometryIds(
-        Role.kProximity
-    ):
-        scene_graph.RemoveRole(plant.get_source_id(), geometry, Role.kProximity)
+    remove_proximity(plant, scene_graph)
 
     # Control: command -> (latency) -> desired state.
     interpolator = builder.AddNamedSystem(

@@ -25,14 +25,14 @@ from pydrake.systems.framework import DiagramBuilder
 from drawing_drake.experiments.station_run import run_on_station
 from drawing_drake.planning.nominal import nominal_plan
 from drawing_drake.scenario import HOME, Scenario
-from drawing_drake.station import add_ur5e_with_pencil
+from drawing_drake.station import add_ur5e_with_pencil, remove_proximity
 from drawing_drake.stroke import paper_stroke
 
 
 def plant_alone(scenario: Scenario, seconds: float) -> float:
     """Wall seconds per simulated second of the bare plant holding a move."""
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(
+    plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(
             time_step=scenario.simulation.time_step,
             discrete_contact_approximation="sap",
@@ -51,6 +51,7 @@ def plant_alone(scenario: Scenario, seconds: float) -> float:
         )
     plant.set_gravity_enabled(instance, False)
     plant.Finalize()
+    remove_proximity(plant, scene_graph)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
