@@ -8,7 +8,7 @@ lift-off). For comparison, in the same run: the MultibodyPlant UR5e alone
 under the same joint PD gains, with nothing else in the diagram, which is
 the floor any station on this plant pays. Goal: 10x realtime.
 
-    .venv/bin/python scripts/bench_sim.py [--repeat 3]
+    .venv/bin/python scripts/bench_sim.py [--repeat 5]
 """
 
 import argparse
@@ -68,7 +68,7 @@ def plant_alone(scenario: Scenario, seconds: float) -> float:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, "
@@ -83,22 +83,22 @@ def main() -> int:
         run = run_on_station(scenario, plan, reference)
         draws.append(run.draw_wall_time)
         totals.append(run.wall_time)
-    draw, total = min(draws), min(totals)
-    floor = min(plant_alone(scenario, stroke) for _ in range(args.repeat))
+    floors = [
+        plant_alone(scenario, stroke) * stroke for _ in range(args.repeat)
+    ]
     print(f"paper stroke: {stroke:.2f} s drawn, {run.simulated_time:.2f} s run")
-    print(
-        f"station, drawing:  {draw:.3f} s wall -> {stroke / draw:5.1f}x "
-        "realtime (goal 10x)"
-    )
-    print(
-        f"station, whole run: {total:.3f} s wall -> "
-        f"{run.simulated_time / total:5.1f}x realtime"
-    )
-    print(
-        f"plant alone (peer floor): {floor * stroke:.3f} s for {stroke:.2f} s "
-        f"-> {1 / floor:5.1f}x realtime"
-    )
-    print(f"best of {args.repeat}")
+    print(f"best of {args.repeat} (median, worst); this machine's wall times")
+    print("scatter by about 10 % between runs of the same code")
+    for label, walls, simulated in [
+        ("station, drawing (goal 10x)", draws, stroke),
+        ("station, whole run", totals, run.simulated_time),
+        ("plant alone (peer floor)", floors, stroke),
+    ]:
+        best, median, worst = np.min(walls), np.median(walls), np.max(walls)
+        print(
+            f"{label:28s} {best:.3f} s wall -> {simulated / best:5.1f}x "
+            f"realtime ({simulated / median:.1f}x, {simulated / worst:.1f}x)"
+        )
     return 0
 
 
