@@ -403,6 +403,7 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
         contact.GetOutputPort("force_W"),
         world.force_sensor,
         X_WB.inverse().rotation(),
+        step,
     )
     builder.ExportOutput(tcp_force, TCP_FORCE_MEASURED)
     pose = builder.AddNamedSystem("tcp_pose_sensor", TcpPoseSensor(tcp, X_WB))

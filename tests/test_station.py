@@ -4,6 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from drawing_drake import station, tool
 from drawing_drake.errors import InputError
@@ -12,7 +16,8 @@ from drawing_drake.planning.nominal import nominal_plan
 from drawing_drake.planning.plan import plan_from_states
 from drawing_drake.scenario import LoadScenario
 from drawing_drake.stroke import ReferenceStroke, line_stroke
-from drawing_drake.world import normal_force
+from drawing_drake.systems.sensors import add_wrist_force_sensor
+from drawing_drake.world import ForceSensorConfig, normal_force
 
 
 def test_ports_are_named_and_sized(fast_scenario):
@@ -93,6 +98,50 @@ def test_wrist_force_follows_the_true_law_within_sensor_noise(fast_scenario):
     # settled (0.2 s), it presses less deep than commanded.
     settled = pressing & (measured["t"] > 0.2)
     assert np.all(-measured["z"][settled] < -run.log.plan.z[settled])
+
+
+def test_wrist_force_is_sampled_at_its_period():
+    quiet = "world: {force_sensor: {force_noise: 0.0, torque_noise: 0.0"
+    motion = "motion: {approach_time: 0.5, touch_down_time: 0.2}\n"
+    # At the plant's own step the sensor reads the force of the instant.
+    run = _press_sweep(
+        LoadScenario(scenario_text=motion + quiet + "}}"), seconds=1.0
+    )
+    pressing = run.true_force > 0.2
+    assert pressing.sum() > 100
+    np.testing.assert_allclose(
+        run.log.measured["force"][pressing],
+        run.true_force[pressing],
+        rtol=1e-9,
+    )
+    # A slower sensor holds each sample for its period.
+    for period, changes in [(0.002, 16), (0.008, 4)]:
+        builder = DiagramBuilder()
+        ramp = builder.AddSystem(
+            TrajectorySource(
+                PiecewisePolynomial.FirstOrderHold(
+                    [0.0, 1.0], np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 10.0]]).T
+                )
+            )
+        )
+        config = ForceSensorConfig(force_noise=0.0, period=period)
+        wrench = add_wrist_force_sensor(
+            builder, ramp.get_output_port(), config, np.eye(3), 0.002
+        )
+        builder.ExportOutput(wrench, "wrench")
+        simulator = Simulator(builder.Build())
+        context = simulator.get_context()
+        readings = []
+        for k in range(16):
+            simulator.AdvanceTo(0.002 * k + 1e-6)
+            readings.append(
+                simulator.get_system().get_output_port().Eval(context)[2]
+            )
+        assert len(set(readings)) == changes
+        if period == 0.002:  # no hold: the force of the instant
+            np.testing.assert_allclose(
+                readings, 10 * (0.002 * np.arange(16) + 1e-6), rtol=1e-9
+            )
 
 
 STROKE = line_stroke(length=0.02, start=(0.08, 0.07), width=0.7e-3)

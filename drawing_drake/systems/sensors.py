@@ -21,7 +21,9 @@ from drawing_drake import frames
 from drawing_drake.world import ForceSensorConfig
 
 
-def add_wrist_force_sensor(builder, force_W, config: ForceSensorConfig, R_BW):
+def add_wrist_force_sensor(
+    builder, force_W, config: ForceSensorConfig, R_BW, plant_step: float
+):
     """A sampled, noisy, biased wrist force/torque sensor, in C++ blocks.
 
     ``force_W`` (an output port: the force the environment applies on the
@@ -32,6 +34,10 @@ def add_wrist_force_sensor(builder, force_W, config: ForceSensorConfig, R_BW):
     the TCP in B (N, N m). The torques are noise and bias alone, since the
     paper pushes at the TCP itself.
 
+    A period no longer than ``plant_step`` (s), the discrete plant's step,
+    needs no hold: the plant's state, and so the force, already changes
+    only once a step, and a hold would only delay it by one.
+
     The noise lives in the context; seed it with ``SetRandomContext``.
     """
     to_base = np.zeros((6, 3))
@@ -39,9 +45,14 @@ def add_wrist_force_sensor(builder, force_W, config: ForceSensorConfig, R_BW):
         R_BW.matrix() if hasattr(R_BW, "matrix") else R_BW
     )
     rotate = builder.AddNamedSystem("wrist_force_rotation", MatrixGain(to_base))
-    hold = builder.AddNamedSystem(
-        "wrist_force_hold", ZeroOrderHold(config.period, 6)
-    )
+    builder.Connect(force_W, rotate.get_input_port())
+    sampled = rotate.get_output_port()
+    if config.period > plant_step * (1 + 1e-9):
+        hold = builder.AddNamedSystem(
+            "wrist_force_hold", ZeroOrderHold(config.period, 6)
+        )
+        builder.Connect(sampled, hold.get_input_port())
+        sampled = hold.get_output_port()
     noise = builder.AddNamedSystem(
         "wrist_force_noise",
         RandomSource(RandomDistribution.kGaussian, 6, config.period),
@@ -55,10 +66,8 @@ def add_wrist_force_sensor(builder, force_W, config: ForceSensorConfig, R_BW):
         ConstantVectorSource(np.asarray(config.bias, dtype=float)),
     )
     total = builder.AddNamedSystem("wrist_force_sensor", Adder(3, 6))
-    builder.Connect(force_W, rotate.get_input_port())
-    builder.Connect(rotate.get_output_port(), hold.get_input_port())
     builder.Connect(noise.get_output_port(), scale.get_input_port())
-    builder.Connect(hold.get_output_port(), total.get_input_port(0))
+    builder.Connect(sampled, total.get_input_port(0))
     builder.Connect(scale.get_output_port(), total.get_input_port(1))
     builder.Connect(bias.get_output_port(), total.get_input_port(2))
     return total.get_output_port()
