@@ -4,6 +4,7 @@ with ur_rtde's own receiver. Loopback only; no robot."""
 
 import os
 import re
+import signal
 import socket
 import subprocess
 import sys
@@ -229,6 +230,28 @@ def test_ctrl_c_during_a_stroke_stops_the_robot(blank_sheet):
             assert receiver.getRuntimeState() == 1  # STOPPED
         finally:
             receiver.disconnect()
+
+
+def test_ctrl_c_while_the_arm_stops_still_stops_the_run(
+    blank_sheet, monkeypatch
+):
+    from drawing_drake.hardware.driver import RtdeSession
+
+    camera, H = blank_sheet
+    scenario = _scenario(camera)
+    plan, reference = _plan(scenario, length=0.01)
+    stop = RtdeSession.stop
+
+    def stop_with_ctrl_c(session):
+        signal.raise_signal(signal.SIGINT)
+        stop(session)
+
+    monkeypatch.setattr(RtdeSession, "stop", stop_with_ctrl_c)
+    with EmulatorProcess(MOTION):
+        run = run_on_hardware(scenario, plan, reference, H)
+    assert run.stopped == "interrupted (Ctrl-C)"
+    # Every sample was reached; the log keeps them.
+    assert len(run.log.measured["t"]) == len(plan)
 
 
 def test_force_calibration_runs_on_the_hardware_scenario(blank_sheet, tmp_path):

@@ -111,6 +111,10 @@ def run_on_hardware(
             stopped = "interrupted (Ctrl-C)"
         finally:
             session.stop()
+    if interrupted.is_set() and not stopped:
+        # Ctrl-C while the arm stopped after the last sample: the stroke is
+        # whole, but the run still ends whatever called it.
+        stopped = "interrupted (Ctrl-C)"
     if reached < 2:
         return HardwareRun(None, check, stopped or "no plan sample reached")
     # The arm has lifted off; let it and the camera settle.
