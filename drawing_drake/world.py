@@ -155,7 +155,8 @@ class ForceSensorConfig:
     torque_noise: float = 0.003
     # Constant bias added to [Fx, Fy, Fz, Tx, Ty, Tz] (N, N m).
     bias: list[float] = dc.field(default_factory=lambda: [0.0] * 6)
-    # Sample period (s); the UR e-series streams at 500 Hz.
+    # Sample period (s); the UR e-series streams at 500 Hz. A period longer
+    # than the plant's step holds each sample between its updates.
     period: float = 0.002
 
 
