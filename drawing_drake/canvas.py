@@ -27,6 +27,10 @@ import math
 
 import numpy as np
 
+#: Capsules laid in one pass of ``deposit_capsules``; their patches are
+#: padded to the largest, so this bounds the memory a pass takes.
+CAPSULE_CHUNK = 32
+
 
 class CoverageCanvas:
     """Sparse coverage raster over ``extent`` = [x_min, y_min, x_max, y_max].
@@ -136,52 +140,105 @@ class CoverageCanvas:
           alpha, beta: full major and minor axes (m), fixed over the move.
           heading: direction of the major axis from P's +x axis (rad).
         """
-        a = max(0.5 * float(alpha), 1e-12)
-        b = max(0.5 * float(beta), 1e-12)
-        cos_h, sin_h = math.cos(heading), math.sin(heading)
-        half_x = math.hypot(a * cos_h, b * sin_h)
-        half_y = math.hypot(a * sin_h, b * cos_h)
-        x0, y0 = float(p0[0]), float(p0[1])
-        x1, y1 = float(p1[0]), float(p1[1])
+        self.deposit_capsules([[*p0[:2], *p1[:2], alpha, beta, heading]])
+
+    def deposit_capsules(self, capsules) -> None:
+        """``deposit_capsule`` for many moves at once, in one pass of numpy.
+
+        Args:
+          capsules: (N, 7) rows of [x0, y0, x1, y1, alpha, beta, heading],
+            the arguments of ``deposit_capsule``.
+        """
+        capsules = np.asarray(capsules, dtype=float)
+        if capsules.ndim != 2 or capsules.shape[1] != 7:
+            raise ValueError(
+                f"capsules has shape {capsules.shape}: it must be (N, 7), "
+                "rows of [x0, y0, x1, y1, alpha, beta, heading]."
+            )
+        bad = ~np.isfinite(capsules).all(axis=1)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"capsule {row} is {capsules[row].tolist()}: every value "
+                "must be finite."
+            )
+        # A chunk's patches are padded to its largest; chunks bound memory.
+        for start in range(0, len(capsules), CAPSULE_CHUNK):
+            self._deposit(capsules[start : start + CAPSULE_CHUNK])
+
+    def _deposit(self, capsules: np.ndarray) -> None:
+        x0, y0, x1, y1 = capsules[:, :4].T
+        a = np.maximum(0.5 * capsules[:, 4], 1e-12)
+        b = np.maximum(0.5 * capsules[:, 5], 1e-12)
+        cos_h, sin_h = np.cos(capsules[:, 6]), np.sin(capsules[:, 6])
+        half_x = np.hypot(a * cos_h, b * sin_h)
+        half_y = np.hypot(a * sin_h, b * cos_h)
         res = self._resolution
         margin = 1.0 * res
-        col_lo = math.floor((min(x0, x1) - half_x - margin - self._x_min) / res)
-        col_hi = math.ceil((max(x0, x1) + half_x + margin - self._x_min) / res)
-        row_lo = math.floor((self._y_max - max(y0, y1) - half_y - margin) / res)
-        row_hi = math.ceil((self._y_max - min(y0, y1) + half_y + margin) / res)
-        col_lo, row_lo = max(col_lo, 0), max(row_lo, 0)
-        col_hi, row_hi = min(col_hi, self._cols), min(row_hi, self._rows)
-        if col_lo >= col_hi or row_lo >= row_hi:
+        x_lo = np.minimum(x0, x1) - half_x - margin - self._x_min
+        x_hi = np.maximum(x0, x1) + half_x + margin - self._x_min
+        y_lo = self._y_max - np.maximum(y0, y1) - half_y - margin
+        y_hi = self._y_max - np.minimum(y0, y1) + half_y + margin
+        col_lo = np.maximum(np.floor(x_lo / res), 0).astype(int)
+        col_hi = np.minimum(np.ceil(x_hi / res), self._cols).astype(int)
+        row_lo = np.maximum(np.floor(y_lo / res), 0).astype(int)
+        row_hi = np.minimum(np.ceil(y_hi / res), self._rows).astype(int)
+        keep = (col_lo < col_hi) & (row_lo < row_hi)
+        if not keep.all():
+            capsules, x0, y0, x1, y1 = (
+                capsules[keep],
+                *(v[keep] for v in (x0, y0, x1, y1)),
+            )
+            a, b, cos_h, sin_h = a[keep], b[keep], cos_h[keep], sin_h[keep]
+            col_lo, col_hi = col_lo[keep], col_hi[keep]
+            row_lo, row_hi = row_lo[keep], row_hi[keep]
+        if not len(capsules):
             return
-        xs = self._x_min + (np.arange(col_lo, col_hi) + 0.5) * res
-        ys = self._y_max - (np.arange(row_lo, row_hi) + 0.5) * res
-        dx, dy = xs - x0, ys - y0
+        rows, cols = np.max(row_hi - row_lo), np.max(col_hi - col_lo)
+        xs = self._x_min + (col_lo[:, None] + np.arange(cols) + 0.5) * res
+        ys = self._y_max - (row_lo[:, None] + np.arange(rows) + 0.5) * res
+        dx, dy = xs - x0[:, None], ys - y0[:, None]
+
+        def grid(across_rows, across_cols):
+            """Per capsule, per-row plus per-column terms: (N, rows, cols)."""
+            return across_rows[:, :, None] + across_cols[:, None, :]
+
+        def each(v):
+            return v[:, None]
+
         # Pixel centres and the move, in the ellipse's axes scaled to a unit
         # circle: there the swept region is a capsule of radius 1. Each
         # coordinate is linear in dx and dy: one outer sum per pixel.
-        u = np.add.outer(dy * (sin_h / a), dx * (cos_h / a))
-        v = np.add.outer(dy * (cos_h / b), dx * (-sin_h / b))
+        u = grid(dy * each(sin_h / a), dx * each(cos_h / a))
+        v = grid(dy * each(cos_h / b), dx * each(-sin_h / b))
         su = ((x1 - x0) * cos_h + (y1 - y0) * sin_h) / a
         sv = (-(x1 - x0) * sin_h + (y1 - y0) * cos_h) / b
         length2 = su * su + sv * sv
-        if length2 > 0:
-            # t = (u su + v sv) / |s|^2, the nearest point of the move.
-            t = np.add.outer(
-                dy * ((sin_h / a * su + cos_h / b * sv) / length2),
-                dx * ((cos_h / a * su - sin_h / b * sv) / length2),
+        moving = length2 > 0
+        if moving.any():
+            # t = (u su + v sv) / |s|^2, the nearest point of the move; a
+            # capsule that does not move has t = 0.
+            inverse = np.where(moving, 1.0 / np.where(moving, length2, 1.0), 0)
+            t = grid(
+                dy * each((sin_h / a * su + cos_h / b * sv) * inverse),
+                dx * each((cos_h / a * su - sin_h / b * sv) * inverse),
             )
             np.clip(t, 0.0, 1.0, out=t)
-            u -= t * su
-            v -= t * sv
+            u -= t * su[:, None, None]
+            v -= t * sv[:, None, None]
         r2 = u * u + v * v
         # Only pixels near the edge are cut: |grad r| <= 1 / min(a, b), and
         # a square's centre more than sqrt(2) / 2 px from a straight edge
         # lies wholly on one side of it.
-        band = 0.71 * res / min(a, b)
-        inner, outer = 1.0 - band, 1.0 + band
-        inside = r2 <= inner * inner if inner > 0 else np.zeros(r2.shape, bool)
+        band = 0.71 * res / np.minimum(a, b)
+        inner = np.where(band < 1.0, (1.0 - band) ** 2, -1.0)
+        inside = r2 <= inner[:, None, None]
         coverage = inside.astype(np.float32)
-        edge = np.flatnonzero((r2 < outer * outer) & ~inside)
+        edge = np.flatnonzero(
+            (r2 < ((1.0 + band) ** 2)[:, None, None]) & ~inside
+        )
+        which = edge // (rows * cols)
+        a, b, cos_h, sin_h = a[which], b[which], cos_h[which], sin_h[which]
         wu, wv = u.flat[edge], v.flat[edge]
         r = np.maximum(np.sqrt(r2.flat[edge]), 1e-12)
         # The edge's normal in P is grad r; the signed distance to the edge
@@ -192,7 +249,18 @@ class CoverageCanvas:
         normal_y = np.abs(gu * sin_h + gv * cos_h) / grad
         depth = (1.0 - r) / (grad * res)
         coverage.flat[edge] = _square_cut_fraction(depth, normal_x, normal_y)
-        self._merge(row_lo, col_lo, coverage)
+        # Each capsule's own window (the rest is padding), unioned into one
+        # patch over them all, merged once.
+        top, left = row_lo.min(), col_lo.min()
+        union = np.zeros(
+            (row_hi.max() - top, col_hi.max() - left), dtype=np.float32
+        )
+        for k in range(len(coverage)):
+            h, w = row_hi[k] - row_lo[k], col_hi[k] - col_lo[k]
+            r0, c0 = row_lo[k] - top, col_lo[k] - left
+            view = union[r0 : r0 + h, c0 : c0 + w]
+            np.maximum(view, coverage[k, :h, :w], out=view)
+        self._merge(int(top), int(left), union)
 
     def _merge(self, row0: int, col0: int, patch: np.ndarray) -> None:
         """Union ``patch`` into the raster at (row0, col0) by pixelwise max."""

@@ -82,6 +82,27 @@ def test_each_pixel_is_its_covered_fraction(resolution):
     assert np.all(coverage[whole & ~partial] == reference[whole & ~partial])
 
 
+def test_capsules_laid_together_are_capsules_laid_one_by_one():
+    rng = np.random.default_rng(7)
+    n = 70  # more than a chunk: sizes differ, some still, some off the sheet
+    p0 = rng.uniform(-0.001, 0.021, (n, 2))
+    p1 = p0 + rng.normal(0, 3e-4, (n, 2)) * (rng.random((n, 1)) > 0.3)
+    alpha = rng.uniform(2e-5, 2e-3, n)
+    beta = alpha * rng.uniform(0.3, 1.0, n)
+    heading = rng.uniform(-4, 4, n)
+    together = CoverageCanvas([0.0, 0.0, 0.02, 0.02], 1e-5)
+    together.deposit_capsules(np.column_stack([p0, p1, alpha, beta, heading]))
+    one_by_one = CoverageCanvas([0.0, 0.0, 0.02, 0.02], 1e-5)
+    for k in range(n):
+        one_by_one.deposit_capsule(p0[k], p1[k], alpha[k], beta[k], heading[k])
+    assert np.array_equal(together.to_array(), one_by_one.to_array())
+    assert together.covered_area() > 1e-6
+    with pytest.raises(ValueError, match=r"capsule 1 is .*nan.*finite"):
+        together.deposit_capsules([[0.01] * 7, [0.01, math.nan] + [0.01] * 5])
+    with pytest.raises(ValueError, match=r"shape \(2, 6\).*\(N, 7\)"):
+        together.deposit_capsules(np.zeros((2, 6)))
+
+
 def test_cross_section_width_is_the_swept_width():
     canvas = CoverageCanvas(SHEET, 2e-5)
     heading, psi = 0.4, 0.7

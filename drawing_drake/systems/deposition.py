@@ -69,6 +69,7 @@ class Deposition(LeafSystem):
             )
         self._period = period
         self._batch = commit_every
+        self._resolution = config.resolution
         self._pose_port = self.DeclareVectorInputPort("contact_pose", 3)
         self._axes_port = self.DeclareVectorInputPort("ellipse_axes", 2)
         self._contact_port = self.DeclareVectorInputPort("in_contact", 1)
@@ -135,27 +136,28 @@ class Deposition(LeafSystem):
         last = context.get_discrete_state(self._last_index).value()
         previous = last[:_SAMPLE] if last[-1] else None
         samples = self._pending(context)
+        capsules = []
         for k, sample in enumerate(samples):
             if sample[5]:
-                if canvas is None:
-                    canvas = copy.deepcopy(
-                        context.get_abstract_state(
-                            self._canvas_index
-                        ).get_value()
-                    )
                 if previous is not None and previous[5]:
-                    pieces = _sweep(canvas, previous, sample)
+                    pieces = _sweep(previous, sample, self._resolution)
                 else:
-                    pieces = _sweep(canvas, sample, sample)
+                    pieces = _sweep(sample, sample, self._resolution)
+                capsules += pieces
                 last_laid = k == len(samples) - 1 or not samples[k + 1][5]
-                if pieces > 1 and last_laid:
+                if len(pieces) > 1 and last_laid:
                     # The pieces hold the ellipse at their middle headings,
                     # so the next sweep's first piece, if any, covers where
                     # a turn ends; else the ellipse there is laid whole.
-                    canvas.deposit_capsule(
-                        sample[:2], sample[:2], sample[3], sample[4], sample[2]
-                    )
+                    x, y, heading, alpha, beta = sample[:5]
+                    capsules.append([x, y, x, y, alpha, beta, heading])
             previous = sample
+        if capsules:
+            if canvas is None:
+                canvas = copy.deepcopy(
+                    context.get_abstract_state(self._canvas_index).get_value()
+                )
+            canvas.deposit_capsules(capsules)
         return canvas, previous
 
     def _commit(self, context, state) -> None:
@@ -179,12 +181,15 @@ class Deposition(LeafSystem):
         output.set_value(canvas)
 
 
-def _sweep(canvas: CoverageCanvas, start, end) -> int:
-    """Paint the union of ellipses from ``start`` to ``end``; returns the
-    pieces it took (each holding the ellipse at its middle).
+def _sweep(start, end, resolution: float) -> list[list[float]]:
+    """The capsules whose union is the ellipse's path from ``start`` to
+    ``end``: rows for ``CoverageCanvas.deposit_capsules``, each piece holding
+    the ellipse as it is at the piece's middle.
 
     ``start``, ``end``: [x, y, heading, alpha, beta, ...]. The heading is
-    taken modulo pi (an ellipse is symmetric), the shortest way round.
+    taken modulo pi (an ellipse is symmetric), the shortest way round. The
+    move is split where heading or axes change by more than a quarter of
+    ``resolution`` (m) at the rim.
     """
     turn = (end[2] - start[2] + math.pi / 2) % math.pi - math.pi / 2
     rim = 0.5 * max(start[3], end[3])
@@ -193,20 +198,27 @@ def _sweep(canvas: CoverageCanvas, start, end) -> int:
         0.5 * abs(end[3] - start[3]),
         0.5 * abs(end[4] - start[4]),
     )
-    pieces = max(1, math.ceil(change / (0.25 * canvas.resolution)))
-    previous = np.asarray(start[:2], dtype=float)
+    pieces = max(1, math.ceil(change / (0.25 * resolution)))
+    x0, y0 = float(start[0]), float(start[1])
+    dx, dy = float(end[0]) - x0, float(end[1]) - y0
+    capsules = []
     for k in range(1, pieces + 1):
-        s = k / pieces
-        point = (1 - s) * np.asarray(start[:2]) + s * np.asarray(end[:2])
+        s0, s1 = (k - 1) / pieces, k / pieces
         # Each piece holds the ellipse as it is halfway along the piece;
         # as it is at the piece's end, it would turn a whole piece early.
         m = (k - 0.5) / pieces
-        heading = start[2] + m * turn
-        alpha = (1 - m) * start[3] + m * end[3]
-        beta = (1 - m) * start[4] + m * end[4]
-        canvas.deposit_capsule(previous, point, alpha, beta, heading)
-        previous = point
-    return pieces
+        capsules.append(
+            [
+                x0 + s0 * dx,
+                y0 + s0 * dy,
+                x0 + s1 * dx,
+                y0 + s1 * dy,
+                (1 - m) * start[3] + m * end[3],
+                (1 - m) * start[4] + m * end[4],
+                start[2] + m * turn,
+            ]
+        )
+    return capsules
 
 
 class SpreadAxes(LeafSystem):
