@@ -8,10 +8,19 @@ lift-off). For comparison, in the same run: the MultibodyPlant UR5e alone
 under the same joint PD gains, with nothing else in the diagram, which is
 the floor any station on this plant pays. Goal: 10x realtime.
 
-    .venv/bin/python scripts/bench_sim.py [--repeat 5]
+Then where the drawing's time goes, per 2 ms plant step: each Python
+system's own time (its callbacks, less the callbacks they call), and the
+same drawing with every Python callback made a no-op (no force, no wear,
+no graphite): the station's C++ with the plant. Timing each callback adds
+a little to the first figure.
+
+    .venv/bin/python scripts/bench_sim.py [--repeat 5] [--no-breakdown]
 """
 
 import argparse
+import collections
+import contextlib
+import logging
 import os
 import platform
 import time
@@ -27,6 +36,19 @@ from drawing_drake.planning.nominal import nominal_plan
 from drawing_drake.scenario import HOME, Scenario
 from drawing_drake.station import add_ur5e_with_pencil, remove_proximity
 from drawing_drake.stroke import paper_stroke
+from drawing_drake.systems.deposition import Deposition
+from drawing_drake.systems.paper_contact import PaperContact
+from drawing_drake.systems.sensors import MeasuredTip, TcpPoseSensor
+from drawing_drake.systems.tool_wear import ToolWear
+
+#: The Python callbacks of the station's systems, by system.
+CALLBACKS = {
+    PaperContact: ("_calc_contact", "_calc_applied", "_copier"),
+    ToolWear: ("_update", "_calc_axes", "_calc_width"),
+    Deposition: ("_sample", "_commit", "_calc_coverage"),
+    TcpPoseSensor: ("_calc",),
+    MeasuredTip: ("_calc_position", "_calc_force", "_calc_contact_pose"),
+}
 
 
 def plant_alone(scenario: Scenario, seconds: float) -> float:
@@ -66,9 +88,102 @@ def plant_alone(scenario: Scenario, seconds: float) -> float:
     return (time.perf_counter() - start) / seconds
 
 
+@contextlib.contextmanager
+def patched(replace):
+    """Replace every callback in CALLBACKS by ``replace(cls, name, f)``."""
+    saved = []
+    for cls, names in CALLBACKS.items():
+        for name in names:
+            saved.append((cls, name, getattr(cls, name)))
+            setattr(cls, name, replace(cls, name, getattr(cls, name)))
+    try:
+        yield
+    finally:
+        for cls, name, f in saved:
+            setattr(cls, name, f)
+
+
+def own_times(scenario, plan, reference):
+    """(the run, {callback: its own wall s over the whole run})."""
+    own, stack = collections.Counter(), []
+
+    def timed(key, f, *args):
+        stack.append(0.0)
+        start = time.perf_counter()
+        try:
+            return f(*args)
+        finally:
+            elapsed = time.perf_counter() - start
+            inner = stack.pop()
+            own[key] += elapsed - inner
+            if stack:
+                stack[-1] += elapsed
+
+    def replace(cls, name, f):
+        key = f"{cls.__name__}.{name.lstrip('_')}"
+        if name == "_copier":  # makes one callback per output port
+
+            def copier(self, rows):
+                calc = f(self, rows)
+                return lambda c, o: timed(f"{key}{rows}", calc, c, o)
+
+            return copier
+        return lambda self, *args: timed(key, f, self, *args)
+
+    with patched(replace):
+        run = run_on_station(scenario, plan, reference)
+    return run, own
+
+
+def no_op_run(scenario, plan, reference):
+    """The run with every Python callback doing nothing."""
+
+    def replace(cls, name, f):
+        if name == "_copier":
+            return lambda self, rows: lambda c, o: None
+        if name == "_calc_applied":
+            return lambda self, c, o: o.set_value([])
+        return lambda self, *args: None
+
+    with patched(replace):
+        return run_on_station(scenario, plan, reference)
+
+
+def breakdown(scenario, plan, reference, repeat: int) -> None:
+    """Print where a whole run's time goes, per plant step (the fastest
+    of ``repeat`` runs)."""
+    timed = [own_times(scenario, plan, reference) for _ in range(repeat)]
+    run, own = min(timed, key=lambda pair: pair[0].wall_time)
+    steps = run.simulated_time / scenario.simulation.time_step
+    per_step = 1e6 / steps
+    line = "  {:30s} {:6.1f} us"
+    print(
+        f"\nper plant step over the whole run ({steps:.0f} steps, best of "
+        f"{repeat}):"
+    )
+    print(line.format("all of it, callbacks timed", run.wall_time * per_step))
+    top = own.most_common(8)
+    for key, seconds in top:
+        print(line.format(key, seconds * per_step))
+    python = sum(own.values())
+    rest = python - sum(seconds for _, seconds in top)
+    print(line.format("the other callbacks", rest * per_step))
+    print(line.format("all Python, own time", python * per_step))
+    # No graphite is laid, so the photograph finds no stroke: say nothing.
+    logging.getLogger("drawing_drake.measurement").setLevel(logging.ERROR)
+    floor = min(
+        no_op_run(scenario, plan, reference).wall_time for _ in range(repeat)
+    )
+    print(
+        line.format("every Python callback a no-op", floor * per_step)
+        + f" -> {run.simulated_time / floor:4.1f}x realtime"
+    )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--no-breakdown", action="store_true")
     args = parser.parse_args()
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, "
@@ -99,6 +214,8 @@ def main() -> int:
             f"{label:28s} {best:.3f} s wall -> {simulated / best:5.1f}x "
             f"realtime ({simulated / median:.1f}x, {simulated / worst:.1f}x)"
         )
+    if not args.no_breakdown:
+        breakdown(scenario, plan, reference, args.repeat)
     return 0
 
 
