@@ -232,8 +232,18 @@ def _drive(scenario, plan, reference, H, meshcat) -> dict:
     if meshcat is not None:
         simulator.set_target_realtime_rate(1.0)
 
+    logged = (
+        station.TCP_POSE_MEASURED,
+        station.TCP_FORCE_MEASURED,
+        station.WORLD_CONTACT_FORCE,
+        station.WORLD_TIP_STATE,
+        station.WORLD_TIP_POSITION,
+        station.TIP_STATE_ESTIMATED,
+    )
+    ports = {name: drawing_station.GetOutputPort(name) for name in logged}
+
     def read(name):
-        return drawing_station.GetOutputPort(name).Eval(station_context).copy()
+        return ports[name].Eval(station_context).copy()
 
     count = len(plan)
     out = {
