@@ -28,7 +28,11 @@ from drawing_drake.files import read_input_bytes
 from drawing_drake.measurement.photograph import CameraConfig
 from drawing_drake.planning.ocp_problem import PlannerConfig, validate_planner
 from drawing_drake.planning.surface_map import SurfaceMap, validate_surface_map
-from drawing_drake.world import WorldConfig, validate_world
+from drawing_drake.world import (
+    WorldConfig,
+    point_contact_cannot_realise,
+    validate_world,
+)
 
 #: Elbow up, wrist down, tool0's z at the table (rad).
 HOME = [0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0]
@@ -159,6 +163,10 @@ class MotionConfig:
     hover_height: float = 0.01
 
 
+#: SimulationConfig.paper_contact's choices.
+PAPER_CONTACT_CHOICES = ("auto", "point_contact", "applied_force")
+
+
 @dc.dataclass(kw_only=True)
 class SimulationConfig:
     """Time steps of the simulated station."""
@@ -170,6 +178,12 @@ class SimulationConfig:
     wear_period: float = 0.008
     # Deposition update period (s).
     deposition_period: float = 0.008
+    # How the paper pushes back on the plant: "point_contact" is Drake's
+    # compliant point contact (the plant's C++, about a seventh of a step
+    # faster), which realises a linear law on a flat paper with no tip
+    # recession; "applied_force" is PaperContact's force by any law of the
+    # world; "auto" takes point_contact wherever it realises the world.
+    paper_contact: str = "auto"
 
 
 @dc.dataclass(kw_only=True)
@@ -294,6 +308,19 @@ def validate_scenario(scenario: Scenario) -> None:
         value = getattr(simulation, name)
         if not (math.isfinite(value) and value > 0):
             raise InputError(f"simulation.{name} = {value!r}: must be > 0 s.")
+    if simulation.paper_contact not in PAPER_CONTACT_CHOICES:
+        raise InputError(
+            f"simulation.paper_contact = {simulation.paper_contact!r}: valid "
+            f"choices are {list(PAPER_CONTACT_CHOICES)}."
+        )
+    if simulation.paper_contact == "point_contact":
+        why_not = point_contact_cannot_realise(scenario.world)
+        if why_not is not None:
+            raise InputError(
+                "simulation.paper_contact = 'point_contact': Drake's point "
+                f"contact cannot realise this world ({why_not}); use "
+                "'applied_force' or 'auto'."
+            )
     motion = scenario.motion
     for name in ("approach_time", "touch_down_time", "lift_off_time"):
         value = getattr(motion, name)

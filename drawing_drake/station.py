@@ -3,7 +3,9 @@
 A UR5e under joint position control (finite gains, like ``servoJ``; its
 weight compensated exactly, as the UR controller does with its model), a
 rigid holder tilting a pencil by gamma, and a sheet of paper on a table that
-pushes back on the pencil by the world's force law. A wrist
+pushes back on the pencil by the world's force law: through Drake's own
+point contact where that realises the law (``simulation.paper_contact``),
+else through ``PaperContact``'s applied force. A wrist
 force/torque sensor and the TCP pose are reported as a UR controller would.
 The world's ``ToolWear`` and ``Deposition`` lay graphite; a second
 ``ToolWear`` with the planning model's parameters estimates the tip from the
@@ -19,18 +21,22 @@ from pathlib import Path
 import numpy as np
 from pydrake.common import MemoryFile
 from pydrake.geometry import (
+    AddContactMaterial,
     Box,
     Cylinder,
     InMemoryMesh,
     Mesh,
     MeshcatVisualizer,
     MeshcatVisualizerParams,
+    ProximityProperties,
     Role,
+    Sphere,
 )
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
+    CoulombFriction,
     MultibodyPlant,
     MultibodyPlantConfig,
 )
@@ -56,6 +62,7 @@ from drawing_drake.systems.sensors import (
     add_wrist_force_sensor,
 )
 from drawing_drake.systems.stroke_visualizer import StrokeVisualizer
+from drawing_drake.world import point_contact_cannot_realise
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 
@@ -125,17 +132,78 @@ def add_ur5e_with_pencil(plant: MultibodyPlant, scenario: Scenario):
     return instance, tcp
 
 
-def remove_proximity(plant: MultibodyPlant, scene_graph) -> None:
-    """Drop the proximity role of every geometry of ``plant``.
+def remove_proximity(plant: MultibodyPlant, scene_graph, keep=()) -> None:
+    """Drop the proximity role of every geometry of ``plant`` but ``keep``'s.
 
-    The station's contact is the paper's law alone (``PaperContact``); with
-    proximity geometry the plant would still run a collision query at every
-    step, filtered or not.
+    The station's only contact is the paper's (``keep``: the tip and paper
+    of ``add_paper_point_contact``, or nothing when ``PaperContact`` pushes);
+    with other proximity geometry the plant would still run a collision
+    query on it at every step, filtered or not.
     """
     for geometry in scene_graph.model_inspector().GetAllGeometryIds(
         Role.kProximity
     ):
-        scene_graph.RemoveRole(plant.get_source_id(), geometry, Role.kProximity)
+        if geometry not in keep:
+            scene_graph.RemoveRole(
+                plant.get_source_id(), geometry, Role.kProximity
+            )
+
+
+def uses_point_contact(scenario: Scenario) -> bool:
+    """Whether the station's paper pushes by Drake's point contact
+    (``simulation.paper_contact``) rather than by ``PaperContact``."""
+    choice = scenario.simulation.paper_contact
+    if choice == "auto":
+        return point_contact_cannot_realise(scenario.world) is None
+    return choice == "point_contact"
+
+
+def add_paper_point_contact(plant, scenario, tcp, X_WP):
+    """Give the pencil tip and the paper Drake's compliant point contact.
+
+    The world's law ``F = -theta x + contact_damping v`` for a penetration x
+    and the tip's speed v into the paper (``point_contact_cannot_realise``
+    says when that is the law), solved by the plant's SAP in C++ within its
+    step rather than applied from the step before.
+
+    A 0.1 mm sphere rides on the pencil body with its lowest point at the
+    TCP when the pencil holds its drawing tilt (tool0's z into the paper);
+    the paper is the top of a 10 m slab at P's z = 0 (a HalfSpace would do,
+    but Drake warns about it). Drake combines the two stiffnesses in series
+    and adds the dissipation time constants, so the paper is made 1e4 times
+    stiffer than the tip, the tip stiffer to match, and the paper has no
+    dissipation. No friction, as ``PaperContact`` has none. Returns the
+    two geometries' ids.
+    """
+    world = scenario.world
+    k = -world.theta
+    k_paper = 1e4 * k
+    k_tip = k * k_paper / (k_paper - k)
+    radius = 1e-4
+    # tool0's -z is the paper's normal when drawing; the holder body is
+    # tool0's frame.
+    body = tcp.body()
+    p_center = tcp.GetFixedPoseInBodyFrame().translation() + [0, 0, -radius]
+    ids = []
+    for frame_body, X, shape, name, stiffness, tau in (
+        (body, RigidTransform(p_center), Sphere(radius), "tip_contact",
+         k_tip, world.contact_damping / k),
+        (plant.world_body(), X_WP @ RigidTransform([0, 0, -0.5]),
+         Box(10.0, 10.0, 1.0), "paper_contact", k_paper, 0.0),
+    ):  # fmt: skip
+        properties = ProximityProperties()
+        AddContactMaterial(
+            point_stiffness=stiffness,
+            friction=CoulombFriction(0.0, 0.0),
+            properties=properties,
+        )
+        properties.AddProperty("material", "relaxation_time", tau)
+        ids.append(
+            plant.RegisterCollisionGeometry(
+                frame_body, X, shape, name, properties
+            )
+        )
+    return ids
 
 
 def _holder_inertia(mass, length):
@@ -270,9 +338,15 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
     # The UR controller compensates the arm's weight with its own model;
     # here that compensation is exact.
     plant.set_gravity_enabled(ur5e, False)
+    point_contact = uses_point_contact(scenario)
+    paper_geometry = (
+        add_paper_point_contact(plant, scenario, tcp, X_WP)
+        if point_contact
+        else ()
+    )
     plant.Finalize()
     plant.SetDefaultPositions(ur5e, scenario.robot.initial_position)
-    remove_proximity(plant, scene_graph)
+    remove_proximity(plant, scene_graph, keep=paper_geometry)
 
     # Control: command -> (latency) -> desired state.
     interpolator = builder.AddNamedSystem(
@@ -320,10 +394,11 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
         plant.get_body_spatial_velocities_output_port(),
         contact.GetInputPort("body_spatial_velocities"),
     )
-    builder.Connect(
-        contact.GetOutputPort("applied_spatial_force"),
-        plant.get_applied_spatial_force_input_port(),
-    )
+    if not point_contact:
+        builder.Connect(
+            contact.GetOutputPort("applied_spatial_force"),
+            plant.get_applied_spatial_force_input_port(),
+        )
     world_wear = builder.AddNamedSystem(
         "world_tool_wear",
         ToolWear(

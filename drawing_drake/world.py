@@ -240,6 +240,24 @@ def _pressing_force(depth, theta, theta0, nonlinearity, numerics):
     return force
 
 
+def point_contact_cannot_realise(world: WorldConfig) -> str | None:
+    """Why Drake's compliant point contact cannot be this world's paper, or
+    None when it can.
+
+    Drake's point contact pushes ``k x + k tau v`` along the normal of a flat
+    paper for a penetration x and the tip's speed v into it: the world's law
+    exactly when it is linear (theta0 = 0, so no force at first touch), the
+    surface flat and the pencil never shortened by wear.
+    """
+    effects = world.effects
+    if world.theta0 != 0:
+        return f"world.theta0 = {world.theta0!r} N is not 0"
+    for name in ("surface_height", "force_nonlinearity", "tip_recession"):
+        if getattr(effects, name) is not None:
+            return f"it has the {name} effect"
+    return None
+
+
 def validate_world(world: WorldConfig) -> None:
     """Raise InputError naming the field of the first out-of-range value."""
 

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from pydrake.geometry import Role
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
@@ -189,6 +190,57 @@ def test_effect_free_run_follows_the_plan(baseline):
     assert baseline.true_tip_state[-1, 0] == pytest.approx(expected, rel=2e-3)
 
 
+def test_point_contact_is_the_applied_law(baseline):
+    # The default world's paper is Drake's point contact (baseline); the
+    # same law as PaperContact's applied force differs only by that force
+    # lagging the plant's state by one step.
+    applied = _effect_run("simulation: {paper_contact: applied_force}")
+    pose, force, depth = _differences(applied, baseline)
+    assert pose < 1e-5
+    # A third of the sensor's noise (0.03 N) while touching down, where
+    # the lag shows most; a twentieth of it once pressing steadily.
+    assert force < 0.01
+    settled = np.abs(applied.true_force[5:] - baseline.true_force[5:])
+    assert np.max(settled) < 0.0015
+    assert 0 < depth < 1e-8
+
+
+@pytest.mark.parametrize(
+    "text, point",
+    [
+        ("", True),
+        ("world: {effects: {wear_law: {force_exponent: 2.0}}}", True),
+        ("world: {theta0: 0.1}", False),
+        ("world: {effects: {surface_height: {slope: [0.01, 0.0]}}}", False),
+        (
+            "world: {effects: {force_nonlinearity: !Saturating "
+            "{max_force: 1.0}}}",
+            False,
+        ),
+        ("world: {effects: {tip_recession: {fraction: 0.5}}}", False),
+        ("simulation: {paper_contact: applied_force}", False),
+    ],
+)
+def test_point_contact_pushes_where_it_realises_the_world(text, point):
+    scenario = LoadScenario(scenario_text=text)
+    assert station.uses_point_contact(scenario) is point
+    diagram = station.MakeDrawingStation(scenario)
+    inspector = diagram.GetSubsystemByName("scene_graph").model_inspector()
+    names = sorted(
+        inspector.GetName(geometry).split("::")[-1]
+        for geometry in inspector.GetAllGeometryIds(Role.kProximity)
+    )
+    assert names == (["paper_contact", "tip_contact"] if point else [])
+    plant = diagram.GetSubsystemByName("plant")
+    applied = plant.get_applied_spatial_force_input_port()
+    pushed = [
+        (system.get_name(), port)
+        for (system, port) in diagram.connection_map()
+        if system is plant and port == applied.get_index()
+    ]
+    assert len(pushed) == (0 if point else 1)
+
+
 def test_surface_height_changes_force_along_the_paper_only(baseline):
     # A 1 % slope along x: +0.2 mm over the 20 mm line.
     run = _effect_run(
@@ -309,6 +361,16 @@ def test_tracking_lag_changes_pose_not_wear(baseline):
         ),
         ("world: {theta: 100.0}", "world.theta"),
         ("tool: {gamma_deg: 50}", "gamma_deg"),
+        ("simulation: {paper_contact: drake}", "simulation.paper_contact"),
+        (
+            "simulation: {paper_contact: point_contact}\n"
+            "world: {effects: {tip_recession: {fraction: 0.5}}}",
+            "cannot realise this world .it has the tip_recession effect",
+        ),
+        (
+            "simulation: {paper_contact: point_contact}\nworld: {theta0: 1.0}",
+            "world.theta0 = 1.0 N is not 0",
+        ),
     ],
 )
 def test_bad_scenarios_are_named(text, message):

@@ -47,6 +47,9 @@ class PaperContact(LeafSystem):
     surface (DESIGN.md's ``surface_height`` effect); the force is the
     world's law of it (``force_nonlinearity``) less ``contact_damping``
     times the tip's speed out of the paper, never negative, along P's z.
+    The station feeds ``applied_spatial_force`` to the plant only when
+    Drake's point contact cannot realise the law (``station
+    .uses_point_contact``); the other outputs are the law's either way.
     Wear does not shorten the pencil unless the world has the
     ``tip_recession`` effect: then an input port ``tip_depth`` (m) appears,
     and the penetration is less by ``fraction`` (d - ``initial_depth``).

@@ -101,7 +101,14 @@ class TcpPoseSensor(LeafSystem):
         self._poses_port = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()])
         )
-        self.DeclareVectorOutputPort("tcp_pose", 6, self._calc)
+        # The pose alone, not the time: a read just after an update reuses
+        # the value the update computed.
+        self.DeclareVectorOutputPort(
+            "tcp_pose",
+            6,
+            self._calc,
+            prerequisites_of_calc={self._poses_port.ticket()},
+        )
 
     def _calc(self, context, output) -> None:
         X_WBody = self._poses_port.Eval(context)[self._body_index]
