@@ -4,9 +4,11 @@
 Plant, contact, wear and deposition (no camera): the paper's stroke drawn
 open loop on the default scenario, timed over the drawing alone (first to
 last plan sample) and over the whole run (approach, touch-down, drawing,
-lift-off). For comparison, in the same run: the MultibodyPlant UR5e alone
-under the same joint PD gains, with nothing else in the diagram, which is
-the floor any station on this plant pays. Goal: 10x realtime.
+lift-off). For comparison, in the same run: the drawing with the paper's
+force computed in Python (``PaperContact``) instead of by Drake's point
+contact, and the MultibodyPlant UR5e alone under the same joint PD gains,
+with nothing else in the diagram, which is the floor any station on this
+plant pays. Goal: 10x realtime.
 
 Then where the drawing's time goes, per 2 ms plant step: each Python
 system's own time (its callbacks, less the callbacks they call), and the
@@ -20,6 +22,7 @@ a little to the first figure.
 import argparse
 import collections
 import contextlib
+import copy
 import logging
 import os
 import platform
@@ -190,23 +193,34 @@ def main() -> int:
         f"{platform.python_implementation()} {platform.python_version()}"
     )
     scenario = Scenario()
+    applied = copy.deepcopy(scenario)
+    applied.simulation.paper_contact = "applied_force"
     reference = paper_stroke()
     plan = nominal_plan(reference, scenario.tool, scenario.planning_model)
     stroke = reference.duration
-    draws, totals = [], []
+    draws, totals, applied_draws = [], [], []
     for _ in range(args.repeat):
         run = run_on_station(scenario, plan, reference)
         draws.append(run.draw_wall_time)
         totals.append(run.wall_time)
+        applied_draws.append(
+            run_on_station(applied, plan, reference).draw_wall_time
+        )
     floors = [
         plant_alone(scenario, stroke) * stroke for _ in range(args.repeat)
     ]
     print(f"paper stroke: {stroke:.2f} s drawn, {run.simulated_time:.2f} s run")
+    print(
+        "the paper pushes by Drake's point contact "
+        "(simulation.paper_contact: auto); 'Python contact' is "
+        "PaperContact's applied force"
+    )
     print(f"best of {args.repeat} (median, worst); this machine's wall times")
     print("scatter by about 10 % between runs of the same code")
     for label, walls, simulated in [
         ("station, drawing (goal 10x)", draws, stroke),
         ("station, whole run", totals, run.simulated_time),
+        ("drawing, Python contact", applied_draws, stroke),
         ("plant alone (peer floor)", floors, stroke),
     ]:
         best, median, worst = np.min(walls), np.median(walls), np.max(walls)
