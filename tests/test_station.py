@@ -190,17 +190,33 @@ def test_effect_free_run_follows_the_plan(baseline):
     assert baseline.true_tip_state[-1, 0] == pytest.approx(expected, rel=2e-3)
 
 
-def test_point_contact_is_the_applied_law(baseline):
-    # The default world's paper is Drake's point contact (baseline); the
-    # same law as PaperContact's applied force differs only by that force
-    # lagging the plant's state by one step.
-    applied = _effect_run("simulation: {paper_contact: applied_force}")
-    pose, force, depth = _differences(applied, baseline)
+@pytest.mark.parametrize(
+    "world",
+    [
+        "",
+        "tool: {gamma: 0.0}\npaper: {X_WP: {translation: [-0.55, -0.25, 0.01],"
+        " rotation: !Rpy {deg: [1.0, -0.5, 5.0]}}}",
+    ],
+)
+def test_point_contact_is_the_applied_law(world, baseline):
+    # Drake's point contact (the default here) and PaperContact's applied
+    # force are the same law; they differ only by the applied force
+    # lagging the plant's state by one step. Also for an upright pencil on
+    # a tilted, turned paper.
+    point = (
+        baseline
+        if not world
+        else _effect_run(world + "\nsimulation: {paper_contact: auto}")
+    )
+    applied = _effect_run(
+        world + "\nsimulation: {paper_contact: applied_force}"
+    )
+    pose, force, depth = _differences(applied, point)
     assert pose < 1e-5
     # A third of the sensor's noise (0.03 N) while touching down, where
     # the lag shows most; a twentieth of it once pressing steadily.
     assert force < 0.01
-    settled = np.abs(applied.true_force[5:] - baseline.true_force[5:])
+    settled = np.abs(applied.true_force[5:] - point.true_force[5:])
     assert np.max(settled) < 0.0015
     assert 0 < depth < 1e-8
 
