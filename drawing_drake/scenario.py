@@ -179,10 +179,11 @@ class SimulationConfig:
     # Deposition update period (s).
     deposition_period: float = 0.008
     # How the paper pushes back on the plant: "point_contact" is Drake's
-    # compliant point contact (the plant's C++, about a seventh of a step
-    # faster), which realises a linear law on a flat paper with no tip
-    # recession; "applied_force" is PaperContact's force by any law of the
-    # world; "auto" takes point_contact wherever it realises the world.
+    # compliant point contact (solved in the plant's C++; the paper stroke
+    # simulates about 15 % faster), which realises a linear law on a flat
+    # paper with no tip recession; "applied_force" is PaperContact's force,
+    # by any law of the world; "auto" takes point_contact wherever it
+    # realises the world.
     paper_contact: str = "auto"
 
 
