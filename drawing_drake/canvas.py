@@ -20,7 +20,10 @@ straight edge at the pixel's signed distance and normal to the footprint's
 boundary. That is exact for straight edges at any angle and off by the edge's
 curvature elsewhere (under 0.01 px of width for a 0.7 mm line at 20 um), so a
 stroke of width w and length L covers w L plus its end caps without the
-one-pixel bias of ``cv2.fillConvexPoly``.
+one-pixel bias of ``cv2.fillConvexPoly``. Only the pixels near the edge
+are computed so: along each pixel row a capsule's inside and its edge band
+are intervals found in closed form, and pixels that another capsule of the
+same pass covers wholly are skipped.
 """
 
 import math
@@ -194,73 +197,94 @@ class CoverageCanvas:
             row_lo, row_hi = row_lo[keep], row_hi[keep]
         if not len(capsules):
             return
-        rows, cols = np.max(row_hi - row_lo), np.max(col_hi - col_lo)
-        xs = self._x_min + (col_lo[:, None] + np.arange(cols) + 0.5) * res
-        ys = self._y_max - (row_lo[:, None] + np.arange(rows) + 0.5) * res
-        dx, dy = xs - x0[:, None], ys - y0[:, None]
-
-        def grid(across_rows, across_cols):
-            """Per capsule, per-row plus per-column terms: (N, rows, cols)."""
-            return across_rows[:, :, None] + across_cols[:, None, :]
-
-        def each(v):
-            return v[:, None]
-
         # Pixel centres and the move, in the ellipse's axes scaled to a unit
-        # circle: there the swept region is a capsule of radius 1. Each
-        # coordinate is linear in dx and dy: one outer sum per pixel.
-        u = grid(dy * each(sin_h / a), dx * each(cos_h / a))
-        v = grid(dy * each(cos_h / b), dx * each(-sin_h / b))
+        # circle: there the swept region is a capsule of radius 1, and each
+        # coordinate is linear in the offsets dx, dy from (x0, y0).
+        u_row, u_col = sin_h / a, cos_h / a
+        v_row, v_col = cos_h / b, -sin_h / b
         su = ((x1 - x0) * cos_h + (y1 - y0) * sin_h) / a
         sv = (-(x1 - x0) * sin_h + (y1 - y0) * cos_h) / b
         length2 = su * su + sv * sv
         moving = length2 > 0
-        if moving.any():
-            # t = (u su + v sv) / |s|^2, the nearest point of the move; a
-            # capsule that does not move has t = 0.
-            inverse = np.where(moving, 1.0 / np.where(moving, length2, 1.0), 0)
-            t = grid(
-                dy * each((sin_h / a * su + cos_h / b * sv) * inverse),
-                dx * each((cos_h / a * su - sin_h / b * sv) * inverse),
-            )
-            np.clip(t, 0.0, 1.0, out=t)
-            u -= t * su[:, None, None]
-            v -= t * sv[:, None, None]
-        r2 = u * u + v * v
+        # t = (u su + v sv) / |s|^2, the nearest point of the move; a
+        # capsule that does not move has t = 0.
+        inverse = np.where(moving, 1.0 / np.where(moving, length2, 1.0), 0)
+        t_row = (u_row * su + v_row * sv) * inverse
+        t_col = (u_col * su + v_col * sv) * inverse
         # Only pixels near the edge are cut: |grad r| <= 1 / min(a, b), and
         # a square's centre more than sqrt(2) / 2 px from a straight edge
         # lies wholly on one side of it.
         band = 0.71 * res / np.minimum(a, b)
         inner = np.where(band < 1.0, (1.0 - band) ** 2, -1.0)
-        inside = r2 <= inner[:, None, None]
-        coverage = inside.astype(np.float32)
-        edge = np.flatnonzero(
-            (r2 < ((1.0 + band) ** 2)[:, None, None]) & ~inside
+        outer = (1.0 + band) ** 2
+        height, width = row_hi - row_lo, col_hi - col_lo
+        row = np.arange(height.max())
+        dy = self._y_max - (row_lo[:, None] + row + 0.5) * res - y0[:, None]
+        lo, hi = _row_intervals(
+            dy,
+            np.stack([outer, inner]),
+            (u_row, u_col, v_row, v_col, su, sv, t_row, t_col, moving),
         )
-        which = edge // (rows * cols)
-        a, b, cos_h, sin_h = a[which], b[which], cos_h[which], sin_h[which]
-        wu, wv = u.flat[edge], v.flat[edge]
-        r = np.maximum(np.sqrt(r2.flat[edge]), 1e-12)
+        # Column c's centre is at dx = first + c res. One column of slack
+        # each way keeps rounding on the safe side: pixels between the
+        # bands are computed exactly, and those outside them are 0 or 1.
+        first = self._x_min - x0 + (col_lo + 0.5) * res
+        span = np.where(row < height[:, None], width[:, None], 0)
+        lo = np.clip(np.ceil((lo - first[:, None]) / res) + _SLACK, 0, span)
+        hi = np.clip(
+            np.floor((hi - first[:, None]) / res) + 1 - _SLACK, 0, span
+        )
+        (out_lo, in_lo), (out_hi, in_hi) = lo.astype(int), hi.astype(int)
+        out_hi = np.maximum(out_hi, out_lo)
+        in_lo = np.clip(in_lo, out_lo, out_hi)
+        in_hi = np.clip(in_hi, in_lo, out_hi)
+        # The pixels of one patch over all the capsules, row-major.
+        top, left = row_lo.min(), col_lo.min()
+        h, w = row_hi.max() - top, col_hi.max() - left
+        base = (row_lo[:, None] + row - top) * w + (col_lo - left)[:, None]
+        # Solid runs [in_lo, in_hi) by a running count of starts and ends.
+        solid = in_lo < in_hi
+        marks = np.zeros(h * w + 1, dtype=np.int32)
+        np.add.at(marks, (base + in_lo)[solid], 1)
+        np.add.at(marks, (base + in_hi)[solid], -1)
+        union = (np.cumsum(marks[:-1]) > 0).astype(np.float32)
+        # Cut runs [out_lo, in_lo) and [in_hi, out_hi), less what a solid
+        # run of another capsule already covers.
+        starts = np.concatenate(
+            [(base + out_lo).ravel(), (base + in_hi).ravel()]
+        )
+        counts = np.concatenate(
+            [(in_lo - out_lo).ravel(), (out_hi - in_hi).ravel()]
+        )
+        run = np.repeat(np.arange(len(starts)), counts)
+        flat = starts[run] + (
+            np.arange(len(run)) - np.repeat(np.cumsum(counts) - counts, counts)
+        )
+        open_ = union[flat] == 0
+        flat, run = flat[open_], run[open_]
+        which = run % out_lo.size // len(row)
+        pixel_row, pixel_col = np.divmod(flat, w)
+        dx = self._x_min + (left + pixel_col + 0.5) * res - x0[which]
+        dy = self._y_max - (top + pixel_row + 0.5) * res - y0[which]
+        u = dy * u_row[which] + dx * u_col[which]
+        v = dy * v_row[which] + dx * v_col[which]
+        if moving.any():
+            t = dy * t_row[which] + dx * t_col[which]
+            np.clip(t, 0.0, 1.0, out=t)
+            u -= t * su[which]
+            v -= t * sv[which]
+        r = np.maximum(np.sqrt(u * u + v * v), 1e-12)
+        cos_h, sin_h = cos_h[which], sin_h[which]
         # The edge's normal in P is grad r; the signed distance to the edge
         # is, to first order, (r - 1) / |grad r|.
-        gu, gv = wu / (a * r), wv / (b * r)
+        gu, gv = u / (a[which] * r), v / (b[which] * r)
         grad = np.maximum(np.sqrt(gu * gu + gv * gv), 1e-300)
         normal_x = np.abs(gu * cos_h - gv * sin_h) / grad
         normal_y = np.abs(gu * sin_h + gv * cos_h) / grad
         depth = (1.0 - r) / (grad * res)
-        coverage.flat[edge] = _square_cut_fraction(depth, normal_x, normal_y)
-        # Each capsule's own window (the rest is padding), unioned into one
-        # patch over them all, merged once.
-        top, left = row_lo.min(), col_lo.min()
-        union = np.zeros(
-            (row_hi.max() - top, col_hi.max() - left), dtype=np.float32
-        )
-        for k in range(len(coverage)):
-            h, w = row_hi[k] - row_lo[k], col_hi[k] - col_lo[k]
-            r0, c0 = row_lo[k] - top, col_lo[k] - left
-            view = union[r0 : r0 + h, c0 : c0 + w]
-            np.maximum(view, coverage[k, :h, :w], out=view)
-        self._merge(int(top), int(left), union)
+        cut = _square_cut_fraction(depth, normal_x, normal_y)
+        np.maximum.at(union, flat, cut.astype(np.float32))
+        self._merge(int(top), int(left), union.reshape(h, w))
 
     def _merge(self, row0: int, col0: int, patch: np.ndarray) -> None:
         """Union ``patch`` into the raster at (row0, col0) by pixelwise max."""
@@ -285,6 +309,72 @@ class CoverageCanvas:
                 np.maximum(view, piece, out=view)
                 tile.flags.writeable = False
                 self._tiles[(tr, tc)] = tile
+
+
+# Columns of slack [outer low, inner low] added to an interval's low end
+# (and taken from its high end): the outer bands widen, the inner shrink.
+_SLACK = np.array([-1, 1])[:, None, None]
+
+
+def _row_intervals(dy, threshold, coefficients):
+    """Per threshold, capsule and pixel row, the interval [lo, hi] of dx
+    where the squared distance r2 from the pixel centre to the capsule's
+    move, in its unit-circle frame, is at most the threshold: arrays of
+    shape (thresholds, N, rows), lo > hi where the row misses.
+
+    Args:
+      dy: (N, rows) offsets of the rows from each capsule's start (m).
+      threshold: (thresholds, N) values of r2.
+      coefficients: per capsule, as ``CoverageCanvas._deposit`` has them.
+
+    The swept region is convex, so a row meets it in one interval: the
+    union of the row's intervals in the two end disks and in the slab
+    between them.
+    """
+    u_row, u_col, v_row, v_col, su, sv, t_row, t_col, moving = coefficients
+    u0, v0 = dy * u_row[:, None], dy * v_row[:, None]
+    q2 = (u_col * u_col + v_col * v_col)[:, None]
+    # The disks at t = 0 and t = 1: a row's interval in a disk of r2 <= c
+    # is m -+ sqrt(c / q2 - g).
+    eu = np.stack([u0, u0 - su[:, None]])
+    ev = np.stack([v0, v0 - sv[:, None]])
+    middle = -(eu * u_col[:, None] + ev * v_col[:, None]) / q2
+    g = (eu * eu + ev * ev) / q2 - middle * middle
+    with np.errstate(invalid="ignore"):
+        half = np.sqrt(threshold[:, None, :, None] / q2 - g)
+    lo = np.fmin.reduce(middle - half, axis=1)
+    hi = np.fmax.reduce(middle + half, axis=1)
+    if moving.any():
+        # The slab: |p| <= sqrt(c), p the distance from the move's line,
+        # and 0 <= t <= 1. A slope of 0 is taken as tiny: the interval is
+        # then everything or nothing, as it should be.
+        length = np.sqrt(np.where(moving, su * su + sv * sv, 1.0))
+        p_col = _nonzero((u_col * sv - v_col * su) / length)
+        t_col = _nonzero(t_col)
+        p_middle = (
+            -(u0 * sv[:, None] - v0 * su[:, None]) / (length * p_col)[:, None]
+        )
+        radius = np.where(
+            moving & (threshold >= 0), np.sqrt(np.abs(threshold)), -1.0
+        ) / np.abs(p_col)
+        t_start = -dy * (t_row / t_col)[:, None]
+        t_end = t_start + (1.0 / t_col)[:, None]
+        slab_lo = np.maximum(
+            p_middle - radius[:, :, None], np.minimum(t_start, t_end)
+        )
+        slab_hi = np.minimum(
+            p_middle + radius[:, :, None], np.maximum(t_start, t_end)
+        )
+        empty = slab_lo > slab_hi
+        lo = np.fmin(lo, np.where(empty, np.nan, slab_lo))
+        hi = np.fmax(hi, np.where(empty, np.nan, slab_hi))
+    missing = np.isnan(lo)
+    return np.where(missing, np.inf, lo), np.where(missing, -np.inf, hi)
+
+
+def _nonzero(slope):
+    """``slope`` with its zeros (and anything under 1e-30) made 1e-30."""
+    return np.where(np.abs(slope) < 1e-30, 1e-30, slope)
 
 
 def _square_cut_fraction(depth, normal_x, normal_y):

@@ -9,6 +9,7 @@ import pytest
 from drawing_drake import tool
 from drawing_drake.canvas import (
     CoverageCanvas,
+    _square_cut_fraction,
     canvas_image,
     cross_section_widths,
 )
@@ -80,6 +81,72 @@ def test_each_pixel_is_its_covered_fraction(resolution):
     whole = (reference == 1.0) | (reference == 0.0)
     # Away from the edge the raster is exact.
     assert np.all(coverage[whole & ~partial] == reference[whole & ~partial])
+
+
+def dense_coverage(extent, resolution, capsules):
+    """The edge-cut fraction evaluated at every pixel for every capsule,
+    unioned by maximum: what the raster computes only near edges."""
+    x_min, y_min, x_max, y_max = extent
+    rows = round((y_max - y_min) / resolution)
+    cols = round((x_max - x_min) / resolution)
+    x = x_min + (np.arange(cols) + 0.5) * resolution
+    y = y_max - (np.arange(rows)[:, None] + 0.5) * resolution
+    out = np.zeros((rows, cols))
+    for x0, y0, x1, y1, alpha, beta, heading in capsules:
+        a, b = alpha / 2, beta / 2
+        c, s = math.cos(heading), math.sin(heading)
+
+        def unit(dx, dy, a=a, b=b, c=c, s=s):
+            return (dx * c + dy * s) / a, (-dx * s + dy * c) / b
+
+        u, v = unit(x - x0, y - y0)
+        su, sv = unit(x1 - x0, y1 - y0)
+        length2 = su * su + sv * sv
+        if length2 > 0:
+            t = np.clip((u * su + v * sv) / length2, 0.0, 1.0)
+            u, v = u - t * su, v - t * sv
+        r = np.maximum(np.hypot(u, v), 1e-12)
+        gu, gv = u / (a * r), v / (b * r)
+        grad = np.hypot(gu, gv)
+        cut = _square_cut_fraction(
+            (1.0 - r) / (grad * resolution),
+            np.abs(gu * c - gv * s) / grad,
+            np.abs(gu * s + gv * c) / grad,
+        )
+        out = np.maximum(out, cut)
+    return out
+
+
+def test_pixels_skipped_as_whole_or_empty_are_so():
+    # The raster finds each row's inside and edge band in closed form and
+    # computes only the band; the same cut evaluated at every pixel must
+    # agree everywhere: still, turning, vertical, horizontal, thin moves,
+    # ellipses under a pixel and capsules off the sheet's edge.
+    rng = np.random.default_rng(3)
+    extent = [0.0, 0.0, 0.0024, 0.002]
+    for trial in range(40):
+        n = int(rng.integers(1, 10))
+        p0 = rng.uniform(-4e-4, 2.8e-3, (n, 2))
+        move = rng.uniform(-6e-4, 6e-4, (n, 2))
+        move[: n // 3, 1] = 0.0
+        move[n // 3 : n // 2, 0] = 0.0
+        move[rng.random(n) < 0.2] = 0.0
+        alpha = np.where(
+            rng.random(n) < 0.2,
+            rng.uniform(2e-6, 2e-5, n),
+            rng.uniform(1e-4, 1.2e-3, n),
+        )
+        beta = alpha * rng.uniform(0.2, 1.0, n)
+        heading = np.where(
+            rng.random(n) < 0.3,
+            rng.choice([0.0, math.pi / 2], n),
+            rng.uniform(-4, 4, n),
+        )
+        capsules = np.column_stack([p0, p0 + move, alpha, beta, heading])
+        canvas = CoverageCanvas(extent, 1e-5, tile_size=64)
+        canvas.deposit_capsules(capsules)
+        reference = dense_coverage(extent, 1e-5, capsules)
+        assert np.abs(canvas.to_array() - reference).max() < 1e-6, trial
 
 
 def test_capsules_laid_together_are_capsules_laid_one_by_one():
