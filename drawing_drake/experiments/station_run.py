@@ -16,7 +16,12 @@ from pydrake.common import RandomGenerator
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource
+from pydrake.systems.primitives import (
+    LogVectorOutput,
+    Multiplexer,
+    TrajectorySource,
+    ZeroOrderHold,
+)
 from pydrake.trajectories import PiecewisePolynomial
 
 from drawing_drake import frames, station
@@ -216,6 +221,15 @@ def _drive(scenario, plan, reference, H, meshcat) -> dict:
             measurement.GetInputPort("rgb_image"),
         )
     connect_commands(builder, trajectory, drawing_station)
+    # Each sample's outputs just after its updates, at t + epsilon, as the
+    # real robot's loop reads them.
+    epsilon = 1e-3 * trajectory.dt
+    sink = _log_every_sample(
+        builder,
+        [drawing_station.GetOutputPort(name) for name in _LOGGED.values()],
+        trajectory.dt,
+        epsilon,
+    )
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
@@ -232,49 +246,28 @@ def _drive(scenario, plan, reference, H, meshcat) -> dict:
     if meshcat is not None:
         simulator.set_target_realtime_rate(1.0)
 
-    logged = (
-        station.TCP_POSE_MEASURED,
-        station.TCP_FORCE_MEASURED,
-        station.WORLD_CONTACT_FORCE,
-        station.WORLD_TIP_STATE,
-        station.WORLD_TIP_POSITION,
-        station.TIP_STATE_ESTIMATED,
-    )
-    ports = {name: drawing_station.GetOutputPort(name) for name in logged}
-
-    def read(name):
-        return ports[name].Eval(station_context).copy()
-
     count = len(plan)
-    out = {
-        "pose": np.zeros((count, 6)),
-        "wrench": np.zeros((count, 6)),
-        "true_force": np.zeros(count),
-        "true_tip": np.zeros((count, 3)),
-        "true_position": np.zeros((count, 3)),
-        "estimated": np.zeros((count, 3)),
-    }
-    epsilon = 1e-3 * trajectory.dt
+    first, last = trajectory.draw_start, trajectory.draw_start + count - 1
+    end_time = float(trajectory.t[-1]) + scenario.simulation.deposition_period
     start = time.perf_counter()
     simulator.Initialize()
-    draw_started = draw_ended = start
-    for k, t in enumerate(trajectory.t):
-        simulator.AdvanceTo(float(t) + epsilon)
-        i = k - trajectory.draw_start
-        if i == 0:
-            draw_started = time.perf_counter()
-        if i == count - 1:
-            draw_ended = time.perf_counter()
-        if 0 <= i < count:
-            out["pose"][i] = read(station.TCP_POSE_MEASURED)
-            out["wrench"][i] = read(station.TCP_FORCE_MEASURED)
-            out["true_force"][i] = read(station.WORLD_CONTACT_FORCE)[0]
-            out["true_tip"][i] = read(station.WORLD_TIP_STATE)
-            out["true_position"][i] = read(station.WORLD_TIP_POSITION)
-            out["estimated"][i] = read(station.TIP_STATE_ESTIMATED)
-    end_time = float(trajectory.t[-1]) + scenario.simulation.deposition_period
+    simulator.AdvanceTo(float(trajectory.t[first]) + epsilon)
+    draw_started = time.perf_counter()
+    simulator.AdvanceTo(float(trajectory.t[last]) + epsilon)
+    draw_ended = time.perf_counter()
     simulator.AdvanceTo(end_time)
-    out["wall_time"] = time.perf_counter() - start
+    out = {"wall_time": time.perf_counter() - start}
+    samples = _held_samples(
+        sink.FindLog(context), trajectory.t[first : last + 1], trajectory.dt
+    )
+    sizes = [drawing_station.GetOutputPort(n).size() for n in _LOGGED.values()]
+    for (key, _), block in zip(
+        _LOGGED.items(),
+        np.split(samples, np.cumsum(sizes)[:-1], axis=1),
+        strict=True,
+    ):
+        out[key] = block
+    out["true_force"] = out["true_force"][:, 0]
     out["simulated_time"] = end_time
     out["draw_wall_time"] = draw_ended - draw_started
     if measurement is not None:
@@ -285,6 +278,52 @@ def _drive(scenario, plan, reference, H, meshcat) -> dict:
             measurement.GetMyContextFromRoot(context)
         )
     return out
+
+
+#: What a run logs at each plan sample: ``_drive``'s keys and the station's
+#: output ports they come from.
+_LOGGED = {
+    "pose": station.TCP_POSE_MEASURED,
+    "wrench": station.TCP_FORCE_MEASURED,
+    "true_force": station.WORLD_CONTACT_FORCE,
+    "true_tip": station.WORLD_TIP_STATE,
+    "true_position": station.WORLD_TIP_POSITION,
+    "estimated": station.TIP_STATE_ESTIMATED,
+}
+
+
+def _log_every_sample(builder, ports, dt: float, delay: float):
+    """Log ``ports`` at ``delay`` after each multiple of ``dt`` (s), in C++.
+
+    The ports are concatenated, held by a zero-order hold sampling at
+    k dt + delay, and the hold is logged at (k + 1) dt: the log's entry at
+    (k + 1) dt is the ports as they were at k dt + delay.
+    """
+    mux = builder.AddNamedSystem(
+        "log_mux", Multiplexer([port.size() for port in ports])
+    )
+    for i, port in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(i))
+    hold = builder.AddNamedSystem(
+        "log_hold",
+        ZeroOrderHold(dt, mux.get_output_port().size(), offset_sec=delay),
+    )
+    builder.Connect(mux.get_output_port(), hold.get_input_port())
+    return LogVectorOutput(hold.get_output_port(), builder, dt)
+
+
+def _held_samples(log, times, dt: float) -> np.ndarray:
+    """Rows of ``_log_every_sample``'s ``log`` for the sample ``times``."""
+    index = np.searchsorted(log.sample_times(), times + dt - 0.25 * dt)
+    found = index < len(log.sample_times())
+    if not found.all() or not np.allclose(
+        log.sample_times()[index], times + dt, rtol=0, atol=0.25 * dt
+    ):
+        raise RuntimeError(
+            "the run's log lacks samples: the simulation ended before the "
+            "plan's last sample was logged."
+        )
+    return log.data()[:, index].T.copy()
 
 
 def measured_rows(scenario: Scenario, plan: Plan, pose, wrench) -> dict:
