@@ -23,6 +23,7 @@ from drawing_drake.errors import InputError
 from drawing_drake.hardware import servo_protocol as servo
 from drawing_drake.hardware.safety import ForceMonitor, SafetyStop
 from drawing_drake.planning import ur5e_kinematics as kinematics
+from drawing_drake.systems.witness import witness_free
 
 PROTECTIVE_STOP = 3
 RUNTIME_PLAYING = 2
@@ -117,6 +118,7 @@ class RtdeSession:
         self.stop()
 
 
+@witness_free
 class Ur5eRtdeInterface(LeafSystem):
     """The UR5e's ports, served by an ``RtdeSession``.
 
@@ -225,6 +227,7 @@ class Ur5eRtdeInterface(LeafSystem):
         session.command(self._command.Eval(context))
 
 
+@witness_free
 class VideoCaptureCamera(LeafSystem):
     """The camera over the table, through OpenCV's ``VideoCapture``.
 

@@ -12,8 +12,10 @@ from drawing_drake.measurement.photograph import CameraConfig, photograph
 from drawing_drake.measurement.raster import error_metric
 from drawing_drake.measurement.widths import check_homography, measure_widths
 from drawing_drake.stroke import ReferenceStroke
+from drawing_drake.systems.witness import witness_free
 
 
+@witness_free
 class CanvasCamera(LeafSystem):
     """Photographs the paper's coverage.
 
@@ -83,6 +85,7 @@ class CanvasCamera(LeafSystem):
         )
 
 
+@witness_free
 class WidthMeasurement(LeafSystem):
     """Measures the stroke's width along the reference in the photograph.
 

@@ -10,11 +10,13 @@ from pydrake.systems.framework import LeafSystem
 from drawing_drake.canvas import CoverageCanvas
 from drawing_drake.config import DepositionConfig, validate_deposition
 from drawing_drake.errors import InputError
+from drawing_drake.systems.witness import witness_free
 
 # A sample: [x, y, heading, alpha, beta, contact].
 _SAMPLE = 6
 
 
+@witness_free
 class Deposition(LeafSystem):
     """The paper's graphite coverage, sampled every ``period`` seconds.
 
@@ -221,6 +223,7 @@ def _sweep(start, end, resolution: float) -> list[list[float]]:
     return capsules
 
 
+@witness_free
 class SpreadAxes(LeafSystem):
     """The world's ``graphite_spread``: the deposited ellipse's axes grow
     with the normal force.

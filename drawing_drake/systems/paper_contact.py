@@ -9,12 +9,14 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from drawing_drake.systems.witness import witness_free
 from drawing_drake.world import WorldConfig, normal_force, surface_height
 
 # Cache layout.
 _FORCE, _FX, _FY, _FZ, _CONTACT, _PX, _PY, _PZ, _HEADING = range(9)
 
 
+@witness_free
 class PaperContact(LeafSystem):
     """The paper's normal force on the pencil tip, by the world's law.
 

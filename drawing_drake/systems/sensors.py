@@ -18,6 +18,7 @@ from pydrake.systems.primitives import (
 )
 
 from drawing_drake import frames
+from drawing_drake.systems.witness import witness_free
 from drawing_drake.world import ForceSensorConfig
 
 
@@ -73,6 +74,7 @@ def add_wrist_force_sensor(
     return total.get_output_port()
 
 
+@witness_free
 class TcpPoseSensor(LeafSystem):
     """The TCP pose as a UR controller reports it.
 
@@ -117,6 +119,7 @@ class TcpPoseSensor(LeafSystem):
         )
 
 
+@witness_free
 class MeasuredTip(LeafSystem):
     """The tip's position and normal force in P from the robot's reports.
 

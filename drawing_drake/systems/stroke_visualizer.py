@@ -8,10 +8,12 @@ from pydrake.geometry import Rgba
 from pydrake.systems.framework import LeafSystem
 
 from drawing_drake import tool
+from drawing_drake.systems.witness import witness_free
 
 _LIFT = 2e-4  # m above the paper, so the ribbon is not hidden in it.
 
 
+@witness_free
 class StrokeVisualizer(LeafSystem):
     """Shows each stroke as a graphite ribbon of its swept width.
 

@@ -13,6 +13,7 @@ from drawing_drake.config import (
     validate_wear_law,
 )
 from drawing_drake.errors import InputError
+from drawing_drake.systems.witness import witness_free
 
 #: Width laws the ``width`` output can follow.
 WIDTH_LAWS = ("paper", "swept")
@@ -21,6 +22,7 @@ WIDTH_LAWS = ("paper", "swept")
 _X, _Y, _FORCE, _HAS_PREVIOUS = range(4)
 
 
+@witness_free
 class ToolWear(LeafSystem):
     """The tip's wear state, updated every ``period`` seconds.
 
