@@ -220,20 +220,22 @@ class CoverageCanvas:
         height, width = row_hi - row_lo, col_hi - col_lo
         row = np.arange(height.max())
         dy = self._y_max - (row_lo[:, None] + row + 0.5) * res - y0[:, None]
+        # Column c of capsule k's window has its centre at
+        # dx = first[k] + c res.
+        first = self._x_min - x0 + (col_lo + 0.5) * res
         lo, hi = _row_intervals(
             dy,
             np.stack([outer, inner]),
             (u_row, u_col, v_row, v_col, su, sv, t_row, t_col, moving),
+            first,
+            res,
         )
-        # Column c's centre is at dx = first + c res. One column of slack
-        # each way keeps rounding on the safe side: pixels between the
-        # bands are computed exactly, and those outside them are 0 or 1.
-        first = self._x_min - x0 + (col_lo + 0.5) * res
+        # One column of slack each way keeps rounding on the safe side:
+        # pixels between the bands are computed exactly, and those outside
+        # them are 0 or 1.
         span = np.where(row < height[:, None], width[:, None], 0)
-        lo = np.clip(np.ceil((lo - first[:, None]) / res) + _SLACK, 0, span)
-        hi = np.clip(
-            np.floor((hi - first[:, None]) / res) + 1 - _SLACK, 0, span
-        )
+        lo = np.clip(np.ceil(lo) + _SLACK, 0, span)
+        hi = np.clip(np.floor(hi) + 1 - _SLACK, 0, span)
         (out_lo, in_lo), (out_hi, in_hi) = lo.astype(int), hi.astype(int)
         out_hi = np.maximum(out_hi, out_lo)
         in_lo = np.clip(in_lo, out_lo, out_hi)
@@ -244,9 +246,9 @@ class CoverageCanvas:
         base = (row_lo[:, None] + row - top) * w + (col_lo - left)[:, None]
         # Solid runs [in_lo, in_hi) by a running count of starts and ends.
         solid = in_lo < in_hi
-        marks = np.zeros(h * w + 1, dtype=np.int32)
-        np.add.at(marks, (base + in_lo)[solid], 1)
-        np.add.at(marks, (base + in_hi)[solid], -1)
+        marks = np.bincount(
+            (base + in_lo)[solid], minlength=h * w + 1
+        ) - np.bincount((base + in_hi)[solid], minlength=h * w + 1)
         union = (np.cumsum(marks[:-1]) > 0).astype(np.float32)
         # Cut runs [out_lo, in_lo) and [in_hi, out_hi), less what a solid
         # run of another capsule already covers.
@@ -316,48 +318,59 @@ class CoverageCanvas:
 _SLACK = np.array([-1, 1])[:, None, None]
 
 
-def _row_intervals(dy, threshold, coefficients):
-    """Per threshold, capsule and pixel row, the interval [lo, hi] of dx
-    where the squared distance r2 from the pixel centre to the capsule's
-    move, in its unit-circle frame, is at most the threshold: arrays of
-    shape (thresholds, N, rows), lo > hi where the row misses.
+def _row_intervals(dy, threshold, coefficients, first, res):
+    """Per threshold, capsule and pixel row, the interval [lo, hi] of
+    columns where the squared distance r2 from the pixel centre to the
+    capsule's move, in its unit-circle frame, is at most the threshold:
+    arrays of shape (thresholds, N, rows), in columns of the capsule's
+    window (fractional), lo > hi where the row misses.
 
     Args:
       dy: (N, rows) offsets of the rows from each capsule's start (m).
       threshold: (thresholds, N) values of r2.
       coefficients: per capsule, as ``CoverageCanvas._deposit`` has them.
+      first: (N,) dx of each window's first column (m).
+      res: the pixel size (m).
 
     The swept region is convex, so a row meets it in one interval: the
     union of the row's intervals in the two end disks and in the slab
-    between them.
+    between them. Along a row, dx = first + c res, and every term below is
+    linear in dy, so each is one product per row.
     """
     u_row, u_col, v_row, v_col, su, sv, t_row, t_col, moving = coefficients
-    u0, v0 = dy * u_row[:, None], dy * v_row[:, None]
-    q2 = (u_col * u_col + v_col * v_col)[:, None]
-    # The disks at t = 0 and t = 1: a row's interval in a disk of r2 <= c
-    # is m -+ sqrt(c / q2 - g).
-    eu = np.stack([u0, u0 - su[:, None]])
-    ev = np.stack([v0, v0 - sv[:, None]])
-    middle = -(eu * u_col[:, None] + ev * v_col[:, None]) / q2
-    g = (eu * eu + ev * ev) / q2 - middle * middle
+    q2 = u_col * u_col + v_col * v_col
+    # A disk of r2 <= c about (cu, cv) meets the row where
+    # |column - middle| <= sqrt(c / (q2 res^2) - off^2): middle the nearest
+    # point to the centre, off the row's distance from it over (q2 res).
+    middle_row = -(u_row * u_col + v_row * v_col) / (q2 * res)
+    middle_end = (su * u_col + sv * v_col) / (q2 * res)
+    off_row = (u_row * v_col - v_row * u_col) / (q2 * res)
+    off_end = (su * v_col - sv * u_col) / (q2 * res)
+    reach = (threshold / (q2 * res * res))[:, :, None]
+    middle = dy * middle_row[:, None] - (first / res)[:, None]
+    off = dy * off_row[:, None]
     with np.errstate(invalid="ignore"):
-        half = np.sqrt(threshold[:, None, :, None] / q2 - g)
-    lo = np.fmin.reduce(middle - half, axis=1)
-    hi = np.fmax.reduce(middle + half, axis=1)
+        half = np.sqrt(reach - off * off)
+        middle_1 = middle + middle_end[:, None]
+        off_1 = off - off_end[:, None]
+        half_1 = np.sqrt(reach - off_1 * off_1)
+    lo = np.fmin(middle - half, middle_1 - half_1)
+    hi = np.fmax(middle + half, middle_1 + half_1)
     if moving.any():
         # The slab: |p| <= sqrt(c), p the distance from the move's line,
         # and 0 <= t <= 1. A slope of 0 is taken as tiny: the interval is
         # then everything or nothing, as it should be.
         length = np.sqrt(np.where(moving, su * su + sv * sv, 1.0))
-        p_col = _nonzero((u_col * sv - v_col * su) / length)
-        t_col = _nonzero(t_col)
+        p_col = _nonzero((u_col * sv - v_col * su) / length * res)
+        t_col = _nonzero(t_col * res)
         p_middle = (
-            -(u0 * sv[:, None] - v0 * su[:, None]) / (length * p_col)[:, None]
+            dy * (-(u_row * sv - v_row * su) / (length * p_col))[:, None]
+            - (first / res)[:, None]
         )
         radius = np.where(
             moving & (threshold >= 0), np.sqrt(np.abs(threshold)), -1.0
         ) / np.abs(p_col)
-        t_start = -dy * (t_row / t_col)[:, None]
+        t_start = dy * (-t_row / t_col)[:, None] - (first / res)[:, None]
         t_end = t_start + (1.0 / t_col)[:, None]
         slab_lo = np.maximum(
             p_middle - radius[:, :, None], np.minimum(t_start, t_end)
