@@ -18,7 +18,7 @@ DT = 0.008
 ALPHA, BETA = tool.ellipse_axes(1.8e-3, 5.45, math.radians(50.0))
 
 
-def build(samples):
+def build(samples, commit_every=None):
     """A diagram feeding Deposition rows [x, y, heading, alpha, beta, contact].
 
     ``samples``: (6, N) values at t = 0, DT, 2 DT, ...
@@ -26,7 +26,8 @@ def build(samples):
     samples = np.asarray(samples, dtype=float)
     times = DT * np.arange(samples.shape[1])
     builder = DiagramBuilder()
-    dut = builder.AddSystem(Deposition(DepositionConfig(), DT))
+    extra = {} if commit_every is None else {"commit_every": commit_every}
+    dut = builder.AddSystem(Deposition(DepositionConfig(), DT, **extra))
     source = builder.AddSystem(
         TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, samples))
     )
@@ -37,8 +38,8 @@ def build(samples):
     return builder.Build(), dut, times[-1]
 
 
-def draw(samples):
-    diagram, dut, end = build(samples)
+def draw(samples, commit_every=None):
+    diagram, dut, end = build(samples, commit_every)
     simulator = Simulator(diagram)
     simulator.AdvanceTo(end + 0.5 * DT)
     return dut.get_canvas(dut.GetMyContextFromRoot(simulator.get_context()))
@@ -148,6 +149,18 @@ def test_a_turn_paints_a_fan_symmetric_about_its_middle_heading():
     by_xy = window[::-1, :]  # rows now go up in y: [j + n, i + n].
     assert by_xy.sum() > 0
     assert np.max(np.abs(by_xy - by_xy.T)) < 1e-3
+
+
+def test_how_often_samples_are_laid_changes_nothing():
+    # A curve, a lift-off and a touch-down, and a turn in place: laid at
+    # every sample, or in batches, the raster is the same.
+    samples = arc_samples(0.01, 1.5, 0.4, steps=60)
+    samples[5, 25:31] = 0.0
+    samples = np.hstack([samples, turn_in_place(1.2)])
+    canvases = [draw(samples, every) for every in (1, 5, None, 40)]
+    assert canvases[0].covered_area() > 1e-6
+    for canvas in canvases[1:]:
+        assert np.array_equal(canvas.to_array(), canvases[0].to_array())
 
 
 def test_nothing_is_drawn_out_of_contact():
