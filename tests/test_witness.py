@@ -47,8 +47,8 @@ def count_lookups(cls):
             raise AttributeError(name)
 
     builder = DiagramBuilder()
-    # Deposition commits by an unrestricted update every 64 ms.
-    builder.AddSystem(Deposition(DepositionConfig(), 0.008))
+    # This Deposition lays each sample by an unrestricted update, every 8 ms.
+    builder.AddSystem(Deposition(DepositionConfig(), 0.008, commit_every=1))
     probe = builder.AddSystem(Probe())
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -76,7 +76,7 @@ def test_the_marked_system_is_not_searched_at_each_update():
         pass
 
     misses, witnesses = count_lookups(Unmarked)
-    assert misses >= 7  # the probe sees pydrake's search fail each time
+    assert misses >= 60  # the probe sees pydrake's search fail each time
     misses, witnesses = count_lookups(Marked)
     assert misses == 0
     assert witnesses == []
