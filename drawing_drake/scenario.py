@@ -180,7 +180,7 @@ class SimulationConfig:
     deposition_period: float = 0.008
     # How the paper pushes back on the plant: "point_contact" is Drake's
     # compliant point contact (solved in the plant's C++; the paper stroke
-    # simulates about 15 % faster), which realises a linear law on a flat
+    # simulates about 20 % faster), which realises a linear law on a flat
     # paper with no tip recession; "applied_force" is PaperContact's force,
     # by any law of the world; "auto" takes point_contact wherever it
     # realises the world.
