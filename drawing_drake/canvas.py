@@ -30,8 +30,9 @@ import math
 
 import numpy as np
 
-#: Capsules laid in one pass of ``deposit_capsules``; their patches are
-#: padded to the largest, so this bounds the memory a pass takes.
+#: Capsules laid in one pass of ``deposit_capsules``: a pass's per-row
+#: arrays are padded to its tallest capsule, and its patch spans them all,
+#: so this bounds the memory a pass takes.
 CAPSULE_CHUNK = 32
 
 
@@ -165,7 +166,7 @@ class CoverageCanvas:
                 f"capsule {row} is {capsules[row].tolist()}: every value "
                 "must be finite."
             )
-        # A chunk's patches are padded to its largest; chunks bound memory.
+        # Chunks bound the memory of a pass (see CAPSULE_CHUNK).
         for start in range(0, len(capsules), CAPSULE_CHUNK):
             self._deposit(capsules[start : start + CAPSULE_CHUNK])
 
