@@ -31,6 +31,7 @@ import json
 import logging
 import os
 import platform
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -39,6 +40,9 @@ from pydrake.common.yaml import yaml_load
 
 from drawing_drake.diagnosis.diagnose import diagnose
 from drawing_drake.experiments.withheld import make_run_set
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import labworld  # noqa: E402  (scripts/labworld: the independent world)
 
 #: (label, truth, world YAML): truth is an effect name, a "+"-joined pair,
 #: "none", or "unexplained" for the effect outside the catalogue.
@@ -232,6 +236,18 @@ def main() -> int:
     parser.add_argument(
         "--instruments", choices=("default", "first"), default="default"
     )
+    parser.add_argument(
+        "--world",
+        choices=("station", "lab", "both"),
+        default="both",
+        help="our simulated station, the independent lab world, or both",
+    )
+    parser.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help="also sweep each lab-world effect's magnitude at the UR5e's "
+        "noise and report the smallest still named",
+    )
     args = parser.parse_args()
     logging.basicConfig(level=logging.ERROR)
     print(
@@ -245,56 +261,177 @@ def main() -> int:
         root = Path(scratch.name)
     else:
         root = args.keep
-    cases = CASES
-    if args.only:
-        wanted = set(args.only.split(","))
-        cases = [c for c in CASES if c[0] in wanted]
+    wanted = set(args.only.split(",")) if args.only else None
+    if args.world in ("station", "both"):
+        cases = [c for c in CASES if wanted is None or c[0] in wanted]
+        _bench_world(
+            "station", cases, root / "station", _station_maker(args), args.jobs
+        )
+        _twenty_runs(root / "station", args.jobs)
+    if args.world in ("lab", "both"):
+        lab_cases = [
+            c for c in labworld.CASES if wanted is None or c[0] in wanted
+        ]
+        sensor = "ur5e" if args.instruments == "default" else "quiet"
+        _bench_world(
+            "lab",
+            lab_cases,
+            root / f"lab_{sensor}",
+            _lab_maker(sensor),
+            args.jobs,
+        )
+    if args.sensitivity:
+        _sensitivity(root / "sensitivity", args.jobs)
+    return 0
+
+
+def _station_maker(args):
+    def make(directory, text, seed):
+        extra = ""
+        if args.instruments == "first":
+            text, extra = first_instruments(text)
+        return make_run_set(
+            directory,
+            text,
+            scenario_text=extra,
+            count=8,
+            seed=100 * seed,
+            jobs=args.jobs,
+        )
+
+    return make
+
+
+def _lab_maker(sensor, factor=1.0):
+    def make(directory, spec, seed):
+        spec = labworld.scaled(spec, factor) if factor != 1.0 else spec
+        return labworld.make_set(
+            directory, spec, runs=LAB_RUNS, seed=1000 + seed, sensor=sensor
+        )
+
+    return make
+
+
+#: Runs per lab-world set: the lab's own protocol.
+LAB_RUNS = 6
+
+
+def _diagnose_set(make, directory, spec, seed, jobs):
+    """(report, generation s, diagnosis s) of one case's set, made once
+    (kept sets are reused)."""
+    start = time.perf_counter()
+    if directory.is_dir():
+        runs = sorted(p for p in directory.iterdir() if p.is_dir())
+    else:
+        runs = make(directory, spec, seed)
+    generated = time.perf_counter() - start
+    start = time.perf_counter()
+    report = diagnose(runs, jobs=jobs, progress=False).report
+    return report, generated, time.perf_counter() - start
+
+
+def _bench_world(world, cases, root, make, jobs) -> None:
+    print(f"\n=== world: {world} ({len(cases)} sets) ===")
     rows = []
     generate = diagnosis_time = 0.0
-    for seed, (label, truth, text) in enumerate(cases):
+    for seed, (label, truth, spec) in enumerate(cases):
         directory = root / label.replace(" ", "_").replace("/", "_")
-        start = time.perf_counter()
-        if directory.is_dir():
-            runs = sorted(p for p in directory.iterdir() if p.is_dir())
-        else:
-            extra = ""
-            if args.instruments == "first":
-                text, extra = first_instruments(text)
-            runs = make_run_set(
-                directory,
-                text,
-                scenario_text=extra,
-                count=8,
-                seed=100 * seed,
-                jobs=args.jobs,
-            )
-        generate += time.perf_counter() - start
-        start = time.perf_counter()
-        report = diagnose(runs, jobs=args.jobs, progress=False).report
-        diagnosis_time += time.perf_counter() - start
+        report, made, took = _diagnose_set(make, directory, spec, seed, jobs)
+        generate += made
+        diagnosis_time += took
         got = answer(report)
+        per_signal = _per_signal_answers(report)
         shrink = report["verdict"]["shrink"]
-        rows.append((label, truth, got, shrink))
+        rows.append((label, truth, got, shrink, per_signal))
         print(
-            f"{label:16} truth {truth:28} got {got:28} shrink "
-            + ("-" if shrink is None else f"{100 * shrink:5.1f} %"),
+            f"{label:18} truth {truth:28} got {got:28} shrink "
+            + ("-" if shrink is None else f"{100 * shrink:5.1f} %")
+            + f"  [{_per_signal_text(per_signal)}]",
             flush=True,
         )
     print()
     _summary(rows)
     print(
-        f"\ngenerated {len(cases)} sets in {generate:.0f} s; diagnosed them "
-        f"in {diagnosis_time:.0f} s ({diagnosis_time / len(cases):.1f} s per "
-        "8-run set)"
+        f"\n{world}: generated {len(cases)} sets in {generate:.0f} s; "
+        f"diagnosed them in {diagnosis_time:.0f} s "
+        f"({diagnosis_time / max(len(cases), 1):.1f} s per set)"
     )
-    _twenty_runs(root, args.jobs)
-    return 0
+
+
+def _per_signal_answers(report) -> dict:
+    """Per signal: the effects named, "within_noise" or "unexplained"."""
+    answers = {}
+    for signal, v in report["verdict"]["per_signal"].items():
+        if v["status"] == "explained":
+            answers[signal] = "+".join(sorted(v["effects"]))
+        else:
+            answers[signal] = v["status"]
+    return answers
+
+
+def _per_signal_text(per_signal) -> str:
+    short = {"within_noise": "-", "unexplained": "?", "not_judged": "x"}
+    return ", ".join(
+        f"{signal} {short.get(answer, answer)}"
+        for signal, answer in per_signal.items()
+    )
+
+
+def named_on_signal(truth, per_signal) -> bool:
+    """Whether every effect of ``truth`` is named on its own signal, and
+    nothing on force or width is blamed beyond it."""
+    from drawing_drake.diagnosis.catalog import BY_NAME, SIGNAL_OF
+
+    if truth in ("none", "unexplained"):
+        return False
+    wanted = truth.split("+")
+    for name in wanted:
+        signal = SIGNAL_OF[BY_NAME[name].stage]
+        if name not in per_signal.get(signal, "").split("+"):
+            return False
+    return True
+
+
+SENSITIVITY_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
+
+
+def _sensitivity(root, jobs) -> None:
+    """Each single lab-world effect at several magnitudes, at the UR5e's
+    noise: the smallest factor of the case's magnitude still named."""
+    print("\n=== sensitivity: lab world, UR5e sensor ===")
+    print(
+        f"{'case':18} {'truth':20} "
+        + " ".join(f"{f:>6}" for f in SENSITIVITY_FACTORS)
+        + "  smallest named"
+    )
+    singles = [
+        c
+        for c in labworld.CASES
+        if c[1] not in ("none", "unexplained") and "+" not in c[1]
+    ]
+    for seed, (label, truth, spec) in enumerate(singles):
+        marks, smallest = [], None
+        for factor in SENSITIVITY_FACTORS:
+            directory = root / f"{label.replace(' ', '_')}_x{factor:g}"
+            report, _, _ = _diagnose_set(
+                _lab_maker("ur5e", factor), directory, spec, seed, jobs
+            )
+            named = named_on_signal(truth, _per_signal_answers(report))
+            marks.append("named" if named else "-")
+            if named and smallest is None:
+                smallest = factor
+        print(
+            f"{label:18} {truth:20} "
+            + " ".join(f"{m:>6}" for m in marks)
+            + f"  {'none' if smallest is None else f'x{smallest:g}'}",
+            flush=True,
+        )
 
 
 def _summary(rows) -> None:
     labels = sorted({r[1] for r in rows} | {r[2] for r in rows})
     width = max(len(x) for x in labels) + 2
-    print("confusion matrix (rows: truth, columns: diagnosis)")
+    print("confusion matrix, overall verdict (rows: truth, columns: answer)")
     print("    " + " " * width + "".join(f"{i:>4}" for i in range(len(labels))))
     for k, truth in enumerate(labels):
         counts = [
@@ -307,22 +444,35 @@ def _summary(rows) -> None:
         for r in rows
         if r[1] not in ("none", "unexplained") and "+" not in r[1]
     ]
-    right = [r for r in single if r[2] == r[1]]
-    print(f"\ntop-1 accuracy on single effects: {len(right)}/{len(single)}")
-    print("held-out shrink per effect (correctly named cases):")
+    right = [r for r in single if named_on_signal(r[1], r[4])]
+    print(f"\nsingle effects named on their signal: {len(right)}/{len(single)}")
+    print("held-out shrink per effect (named cases):")
     for effect in sorted({r[1] for r in single}):
-        values = [100 * r[3] for r in right if r[1] == effect]
-        shown = ", ".join(f"{v:.0f} %" for v in values) or "-"
-        print(f"  {effect:20} {shown}")
+        values = [
+            f"{100 * r[3]:.0f} %" if r[3] is not None else "-"
+            for r in right
+            if r[1] == effect
+        ]
+        print(f"  {effect:20} {', '.join(values) or '-'}")
     none = [r for r in rows if r[1] == "none"]
-    alarms = sum(1 for r in none if r[2] != "none")
-    print(f"false alarms on 'none': {alarms}/{len(none)}")
+    alarms = sum(
+        1
+        for r in none
+        if r[4]["force"] != "within_noise" or r[4]["width"] != "within_noise"
+    )
+    print(f"false alarms on 'none' (force or width): {alarms}/{len(none)}")
+    for r in none:
+        print(f"  {r[0]}: pose {r[4]['pose']}")
     for r in rows:
         if r[1] == "unexplained":
             print(f"uncatalogued ({r[0]}): {r[2]}")
-    pairs = [r for r in rows if "+" in r[1]]
-    for r in pairs:
-        print(f"two together ({r[0]}): {r[2]}")
+    for r in rows:
+        if "+" in r[1]:
+            both = named_on_signal(r[1], r[4])
+            print(
+                f"two together ({r[0]}): {r[2]}; "
+                f"{'both named' if both else 'NOT both named'}"
+            )
 
 
 def _twenty_runs(root: Path, jobs: int) -> None:

@@ -132,7 +132,14 @@ def test_width_effect_fits_recover_their_parameters(name, kwargs, tolerance):
     assert fit.values["K_d"] == pytest.approx(1.0e-3, rel=0.1)
 
 
-def test_tracking_lag_fit_recovers_latency_and_softness():
+@pytest.mark.parametrize(
+    "latency, lag, compliance",
+    [
+        (0.010, 0.004, 3e-5),  # a slower, softer arm than the nominal
+        (-0.002, -0.003, -8e-6),  # a faster, stiffer one
+    ],
+)
+def test_tracking_lag_fit_recovers_the_arm_both_ways(latency, lag, compliance):
     runs = _runs_with()
     replays = []
     for run in runs:
@@ -141,12 +148,15 @@ def test_tracking_lag_fit_recovers_latency_and_softness():
         replay[:, 2] += 40e-6 * run.force
         replays.append(replay)
         run.measured = catalog.predict_pose(
-            run, replay, latency=0.010, gain_scale=0.5
+            run, replay, latency=latency, lag=lag, compliance=compliance
         )
     fit = fitting.fit_stage("tracking", ["tracking_lag"], runs, replays)
     params = fit.effect_params(catalog.BY_NAME["tracking_lag"])
-    assert params["latency"] == pytest.approx(0.010, abs=1e-3)
-    assert params["gain_scale"] == pytest.approx(0.5, abs=0.05)
+    # Latency and lag both delay a smooth path; their sum is what it sees.
+    assert params["latency"] + params["lag"] == pytest.approx(
+        latency + lag, abs=5e-4
+    )
+    assert params["compliance"] == pytest.approx(compliance, rel=0.1)
 
 
 def test_the_report_names_the_arms_figures_and_the_labs():
@@ -161,7 +171,7 @@ def test_the_report_names_the_arms_figures_and_the_labs():
 
     runs = _runs_with()
     scenarios = [nominal_scenario(run, -2000.0, 0.0, 1e-3) for run in runs]
-    fitted = {"latency": 0.010, "gain_scale": 0.5}
+    fitted = {"latency": 0.010, "lag": 0.02, "compliance": 2e-5}
     arm = arm_figures(scenarios, fitted)
     # The modelled arm is the default driver, servoJ's figures (the tip
     # stiffness is the runs' median: the same at every pencil angle here).
@@ -181,37 +191,103 @@ def test_the_report_names_the_arms_figures_and_the_labs():
         0.1, rel=1e-6
     )
     assert arm["servoj"]["tip_stiffness"] == pytest.approx(5.0e4)
-    # The lab's: tracking_lag is fitted against the modelled arm.
+    # The lab's: tracking_lag is fitted against the modelled arm: 10 ms
+    # later, its low-pass 20 ms slower (0.12 s: 1.33 Hz), 20 um/N softer
+    # (1 / (1/50 kN/m + 20 um/N) = 25 kN/m).
     assert arm["lab"]["latency"] == pytest.approx(0.014)
-    assert arm["lab"]["tip_stiffness"] == pytest.approx(
-        0.5 * arm["modelled"]["tip_stiffness"]
-    )
+    assert arm["lab"]["bandwidth"] == pytest.approx(1 / (2 * math.pi * 0.12))
+    assert arm["lab"]["tip_stiffness"] == pytest.approx(2.5e4)
     sentence = effect_sentence({"name": "tracking_lag", "params": fitted}, arm)
-    assert "The lab's arm: 14 ms latency" in sentence
+    assert "10.0 ms later in latency" in sentence
+    assert "20.0 um/N more" in sentence
+    assert "The lab's arm: 14 ms latency, 1.3 Hz, 25 kN/m" in sentence
     assert "servoJ at lookahead 0.1 s, gain 300: 4 ms latency" in sentence
     assert "50 kN/m" in sentence
     # Within noise, the lab's arm is the modelled one; an unexplained
     # tracking gap leaves it unknown.
-    assert _lab_tracking_lag({"significant": False}) == {
-        "latency": 0.0,
-        "gain_scale": 1.0,
-    }
-    assert _lab_tracking_lag({"significant": True, "chosen": []}) is None
+    assert _lab_tracking_lag(
+        {"significant": False, "status": "within_noise"}
+    ) == {"latency": 0.0, "lag": 0.0, "compliance": 0.0}
+    assert (
+        _lab_tracking_lag(
+            {"significant": True, "status": "unexplained", "chosen": []}
+        )
+        is None
+    )
+    assert _lab_tracking_lag({"status": "not_judged"}) is None
+    # A faster, stiffer arm: 2 ms sooner, a low-pass 0.15 s faster (none
+    # left), stiffer by 10 um/N of compliance (1 / (20 - 10 um/N)).
+    faster = arm_figures(
+        scenarios, {"latency": -0.002, "lag": -0.15, "compliance": -1e-5}
+    )["lab"]
+    assert faster["latency"] == pytest.approx(0.002)
+    assert faster["bandwidth"] is None
+    assert faster["tip_stiffness"] == pytest.approx(1e5)
     unknown = arm_figures(scenarios, None)
     assert unknown["lab"] is None
     assert "unknown" in _arm_rows(unknown)
     assert "1.59" in _arm_rows(unknown)
 
 
-def test_noise_floor_and_gap_of_white_noise_and_of_an_offset():
+def test_noise_and_gap_of_white_noise_and_of_an_offset():
     rng = np.random.default_rng(1)
     noise = 0.03 * rng.standard_normal(5000)
     white = gap.pooled([gap.summarise(noise)])
-    assert white["noise"] == pytest.approx(0.03, rel=0.05)
+    assert white["noise"] == pytest.approx(0.03, rel=0.1)
     assert white["gap"] < 0.005
+    assert not gap.judge(white, tolerance=1e-9)["detectable"]
     shifted = gap.pooled([gap.summarise(noise + 0.05)])
     assert shifted["gap"] == pytest.approx(0.05, rel=0.05)
-    assert shifted["noise"] == pytest.approx(0.03, rel=0.05)
+    assert shifted["noise"] == pytest.approx(0.03, rel=0.1)
+    assert gap.judge(shifted, tolerance=0.01) == {
+        "detectable": True,
+        "material": True,
+        "significant": True,
+        "reason": None,
+    }
+    assert gap.judge(shifted, tolerance=0.06)["reason"] == "not material"
+
+
+def _ar1(rng, count, rho, sd):
+    """Noise correlated from sample to sample: an AR(1) process."""
+    e = rng.standard_normal(count + 200)
+    x = np.empty_like(e)
+    x[0] = e[0]
+    for i in range(1, len(e)):
+        x[i] = rho * x[i - 1] + math.sqrt(1 - rho**2) * e[i]
+    return sd * x[200:]
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.5, 0.8])
+def test_noise_alone_is_not_detectable_however_correlated(rho):
+    # Sets of eight runs of noise correlated over 0-5 samples (a filtered
+    # sensor, a camera's shared pixels): successive differences under-read
+    # such noise and read its remainder as a gap; at the window's scale it
+    # is noise. Over 60 sets, at most one (the test's 2 %) is "detected".
+    rng = np.random.default_rng(int(10 * rho))
+    detected = 0
+    for _ in range(60):
+        stats = [gap.summarise(_ar1(rng, 400, rho, 0.3)) for _ in range(8)]
+        detected += gap.judge(gap.pooled(stats), 1e-9)["detectable"]
+    assert detected <= 1
+
+
+def test_a_slow_gap_under_correlated_noise_is_measured_and_detected():
+    # A 0.2 N RMS slow part under 0.3 N of AR(1) noise, across a NaN gap.
+    rng = np.random.default_rng(3)
+    t = np.arange(400) * 0.008
+    slow = 0.2 * math.sqrt(2.0) * np.sin(2 * math.pi * t / 1.5)
+    gaps = []
+    for _ in range(10):
+        stats = []
+        for _ in range(8):
+            r = _ar1(rng, len(t), 0.5, 0.3) + slow
+            r[180:200] = np.nan
+            stats.append(gap.summarise(r))
+        pooled = gap.pooled(stats)
+        assert gap.judge(pooled, 0.05)["significant"]
+        gaps.append(pooled["gap"])
+    assert np.mean(gaps) == pytest.approx(0.2, rel=0.05)
 
 
 def test_the_gap_keeps_the_noise_own_scatter_out():
@@ -232,39 +308,75 @@ def test_the_gap_keeps_the_noise_own_scatter_out():
             with_slow.append(gap.summarise(split))
         noise_gaps.append(gap.pooled(noise_only)["gap"])
         slow_gaps.append(gap.pooled(with_slow)["gap"])
-        assert gap.pooled(with_slow)["noise"] == pytest.approx(0.03, rel=0.1)
-    assert math.sqrt(np.mean(np.square(noise_gaps))) < 0.002
-    assert max(noise_gaps) < 0.004
+        assert gap.pooled(with_slow)["noise"] == pytest.approx(0.03, rel=0.2)
+    assert math.sqrt(np.mean(np.square(noise_gaps))) < 0.003
+    assert max(noise_gaps) < 0.006
     assert np.mean(slow_gaps) == pytest.approx(0.020, rel=0.05)
 
 
-def test_the_width_floor_rises_for_strokes_a_few_pixels_wide():
-    assert gap.width_floor_pixels(10.0) == pytest.approx(0.05)
-    assert gap.width_floor_pixels(2.0) == pytest.approx(0.15)
-    assert gap.width_floor_pixels(3.25) == pytest.approx(0.10)
+def test_tolerances_default_to_the_drawing_and_can_be_overridden():
+    from drawing_drake.diagnosis.diagnose import resolve_tolerances
+
     runs = [_synthetic_run(k, gamma=0.0) for k in range(3)]
-    for run, pixels in zip(runs, (12.0, 1.8, 2.0), strict=True):
-        run.width = np.full(len(run.t), pixels * run.pixel_size)
-    # The median run is a fine line.
-    assert gap.floors(runs)["width"] == pytest.approx(0.15 * 7.9e-5)
-    runs[1].width *= 6
-    assert gap.floors(runs)["width"] == pytest.approx(0.05 * 7.9e-5)
+    for run, force in zip(runs, (2.0, 3.0, 4.0), strict=True):
+        run.force = np.full(len(run.t), force)
+        run.reference_width = np.full(len(run.t), 0.8e-3)
+    # 2 % of the median pressing force, 1 % of the reference width, 0.1 mm.
+    assert gap.default_tolerances(runs) == {
+        "pose": pytest.approx(1e-4),
+        "force": pytest.approx(0.06),
+        "width": pytest.approx(8e-6),
+    }
+    tolerance = resolve_tolerances(runs, {"width": "2%", "pose": "5e-5"})
+    assert tolerance["width"] == pytest.approx(16e-6)
+    assert tolerance["pose"] == pytest.approx(5e-5)
+    assert tolerance["force"] == pytest.approx(0.06)
+    with pytest.raises(InputError, match="pose=1%: a pose tolerance is a"):
+        resolve_tolerances(runs, {"pose": "1%"})
+    with pytest.raises(InputError, match="force=-3: must be a positive"):
+        resolve_tolerances(runs, {"force": "-3"})
+
+
+def test_tolerance_options_are_checked_before_any_run_is_read(
+    capsys, tmp_path
+):
+    for option, message in (
+        ("width", "give SIGNAL=VALUE"),
+        ("colour=1%", "'colour' is not a signal"),
+    ):
+        code = main(
+            ["diagnose", str(tmp_path / "a"), str(tmp_path / "b")]
+            + ["--tolerance", option, "--out", str(tmp_path / "r")]
+        )
+        assert code == 2
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
 
 
 @pytest.mark.parametrize(
     "before, after, explained",
     [
         (10.0, 2.9, True),  # 71 % of the gap removed
-        (10.0, 3.5, False),  # 65 %, and 3.5 left is over the floor of 3
-        (5.0, 2.4, True),  # 52 %, and what is left is under the floor
-        (5.0, 2.8, False),  # under the floor, but 44 %: not the cause
-        (3.5, 3.4, False),  # a gap just over the floor, barely touched
+        (10.0, 3.5, False),  # 65 %, and 3.5 left is over the tolerance of 3
+        (5.0, 2.4, True),  # 52 %, and what is left is under the tolerance
+        (5.0, 2.8, False),  # under the tolerance, but 44 %: not the cause
+        (3.5, 3.4, False),  # a gap just over the tolerance, barely touched
     ],
 )
 def test_an_effect_explains_a_gap_it_shrinks_or_resolves(
     before, after, explained
 ):
-    assert explains(before, after, floor=3.0) is explained
+    # What is left is plainly detectable: only the tolerance decides.
+    left = {"gap": after, "mean_square": after**2, "standard_error": 1e-9}
+    assert explains(before, left, tolerance=3.0) is explained
+
+
+def test_an_effect_explains_a_gap_it_leaves_undetectable():
+    # 55 % removed, and what is left (4 over a tolerance of 3) is within
+    # what the runs resolve: explained; at 40 %, not.
+    left = {"gap": 4.0, "mean_square": 16.0, "standard_error": 10.0}
+    assert explains(9.0, left, tolerance=3.0)
+    assert not explains(6.6, left, tolerance=3.0)
 
 
 # --- Station runs with withheld effects ------------------------------------

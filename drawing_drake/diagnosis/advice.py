@@ -78,11 +78,13 @@ def effect_sentence(effect: dict, arm: dict | None = None) -> str:
         )
     if name == "tracking_lag":
         return (
-            f"The arm lags its commands by {p['latency'] * 1e3:.1f} ms more "
-            "than the simulated arm and follows them as a servo with "
-            f"{p['gain_scale']:.2f} of its stiffness. Check the servoJ "
-            "lookahead time and gain, the control rate and the network."
-            + _arm_comparison(arm)
+            "The arm does not follow its commands as the simulated arm "
+            f"does: it answers {_signed_ms(p['latency'])} in latency and "
+            f"{_signed_ms(p['lag'])} in lag, and yields "
+            f"{_signed_um_per_n(p['compliance'])} under the contact force. "
+            "Set the simulated driver's figures to the lab's below, or "
+            "check the servoJ lookahead time and gain, the control rate and "
+            "the network." + _arm_comparison(arm)
         )
     if name == "tip_offset":
         deeper = "deeper" if p["offset"] > 0 else "shallower"
@@ -107,6 +109,16 @@ def effect_sentence(effect: dict, arm: dict | None = None) -> str:
     return f"{name}: {p}"
 
 
+def _signed_ms(seconds: float) -> str:
+    word = "later" if seconds >= 0 else "sooner"
+    return f"{abs(seconds) * 1e3:.1f} ms {word}"
+
+
+def _signed_um_per_n(m_per_n: float) -> str:
+    word = "more" if m_per_n >= 0 else "less"
+    return f"{abs(m_per_n) * 1e6:.1f} um/N {word}"
+
+
 def _arm_figures_text(figures: dict) -> str:
     bandwidth = figures["bandwidth"]
     stiffness = figures["tip_stiffness"]
@@ -129,26 +141,50 @@ def _arm_comparison(arm: dict | None) -> str:
     )
 
 
+def _why_within(signal: str, g: dict) -> str:
+    """Why a gap is within noise: what it fails of detectable (the runs'
+    own scatter resolves) and material (the tolerance)."""
+    parts = []
+    if not g.get("detectable", False):
+        parts.append(
+            f"not detectable: these runs resolve "
+            f"{_gap_text(signal, g['resolvable'])}"
+        )
+    if not g.get("material", False):
+        parts.append(
+            f"not material: tolerance {_gap_text(signal, g['tolerance'])}"
+        )
+    return "; ".join(parts) or "significant"
+
+
 def advice(report: dict) -> str:
     """The report's plain-language paragraph."""
     verdict = report["verdict"]
     gaps = report["gap"]
     if verdict["status"] == "within_noise":
         floors = ", ".join(
-            f"{signal} {_gap_text(signal, g['gap'])} (floor "
-            f"{_gap_text(signal, g['floor'])})"
+            f"{signal} {_gap_text(signal, g['gap'])} ("
+            + _why_within(signal, g)
+            + ")"
             for signal, g in gaps.items()
             if "floor" in g
         )
         return (
-            "The model predicts these runs within the noise floor: "
-            f"{floors}. Nothing to fix; the remaining differences are "
-            "measurement noise."
+            "The model predicts these runs within noise: "
+            f"{floors}. Nothing to fix."
         )
     sentences = []
     chosen = {e["name"]: e for e in report["effects"] if e["chosen"]}
     for signal, detail in verdict["per_signal"].items():
         size = _gap_text(signal, detail["heldout_gap_before"])
+        if detail["status"] == "within_noise":
+            continue
+        if detail["status"] == "not_judged":
+            sentences.append(
+                f"The {signal} signal is not judged: {detail['reason']} "
+                "(the report's notes say why)."
+            )
+            continue
         if detail["status"] == "explained":
             names = " and ".join(detail["effects"])
             sentences.append(
@@ -161,8 +197,8 @@ def advice(report: dict) -> str:
             if left < floor:
                 sentences.append(
                     f"What it leaves ({_gap_text(signal, left)}) is under the "
-                    f"{_gap_text(signal, floor)} floor: the instruments' own "
-                    "error."
+                    f"{_gap_text(signal, floor)} a gap must pass to count: "
+                    "the instruments' own error, or too small to matter."
                 )
             sentences += [
                 effect_sentence(chosen[n], report.get("arm"))

@@ -6,10 +6,11 @@ makes it.
 The figures are the simulated driver's (``drawing_drake.servo``): the
 command ``latency`` (s), the tracking ``bandwidth`` (Hz, None for none)
 and the ``tip_stiffness`` along the paper's normal (N/m). ``tracking_lag``
-is fitted against the modelled arm: its ``latency`` adds to the arm's and
-its ``gain_scale`` scales the arm's stiffness, so the lab's arm has the
-modelled one's latency plus the fitted one and gain_scale times its tip
-stiffness. Its bandwidth is not fitted: the modelled one's is kept.
+is fitted against the modelled arm, in either direction: its ``latency``
+adds to the arm's; its ``lag`` adds to the low-pass's time constant
+1 / (2 pi bandwidth), which gives the lab's bandwidth (the same velocity
+feedforward sent to both); its ``compliance`` adds to the tip's, 1 / tip
+stiffness.
 """
 
 import copy
@@ -33,9 +34,8 @@ def arm_figures(scenarios, tracking_lag=None) -> dict:
     """The report's ``arm``: ``modelled`` (the figures of the nominal
     ``scenarios``' driver, one scenario per run; the tip stiffness is their
     median, as it depends on each run's layout), ``servoj`` (the same with
-    the preset's driver) and ``lab`` (the modelled figures with
-    ``tracking_lag``'s ``latency`` and ``gain_scale`` applied: the lab's
-    arm against the modelled one; None when that is not known)."""
+    the preset's driver) and ``lab`` (``lab_figures``: the lab's arm
+    against the modelled one; None when that is not known)."""
     from drawing_drake.scenario import LoadScenario
 
     preset = LoadScenario(filename=SERVOJ_PRESET).driver
@@ -47,18 +47,31 @@ def arm_figures(scenarios, tracking_lag=None) -> dict:
     modelled = _figures(scenarios)
     lab = None
     if tracking_lag is not None:
-        stiffness = modelled["tip_stiffness"]
-        lab = {
-            "latency": modelled["latency"] + tracking_lag["latency"],
-            "bandwidth": modelled["bandwidth"],
-            "tip_stiffness": None
-            if stiffness is None
-            else stiffness * tracking_lag["gain_scale"],
-        }
+        lab = lab_figures(modelled, tracking_lag)
     return {
         "modelled": modelled,
         "servoj": _figures(with_preset),
         "lab": lab,
+    }
+
+
+def lab_figures(modelled: dict, tracking_lag: dict) -> dict:
+    """The modelled arm's figures with a fitted ``tracking_lag`` added:
+    latency plus ``latency``; the low-pass's time constant plus ``lag``
+    (bandwidth None when that leaves none); tip compliance plus
+    ``compliance`` (stiffness None when that leaves none)."""
+    bandwidth = modelled["bandwidth"]
+    constant = 0.0 if bandwidth is None else 1.0 / (2 * np.pi * bandwidth)
+    constant += tracking_lag["lag"]
+    stiffness = modelled["tip_stiffness"]
+    lab_stiffness = None
+    if stiffness is not None:
+        compliance = 1.0 / stiffness + tracking_lag["compliance"]
+        lab_stiffness = 1.0 / compliance if compliance > 0 else None
+    return {
+        "latency": modelled["latency"] + tracking_lag["latency"],
+        "bandwidth": 1.0 / (2 * np.pi * constant) if constant > 0 else None,
+        "tip_stiffness": lab_stiffness,
     }
 
 

@@ -78,11 +78,11 @@ CATALOG = (
     Effect(
         "tracking_lag",
         "tracking",
-        ("latency", "gain_scale"),
-        (0.0, 1.0),
-        (0.0, 0.05),
-        (0.5, 1.0),
-        (1e-3, 0.1),
+        ("latency", "lag", "compliance"),
+        (0.0, 0.0, 0.0),
+        (-0.02, -0.05, -2e-5),
+        (0.05, 0.2, 2e-4),
+        (1e-3, 1e-3, 1e-6),
     ),
     Effect(
         "surface_height",
@@ -167,19 +167,35 @@ PLANNING_MODEL_EFFECTS = ("ellipse_projection",)
 # --- Stage predictions ------------------------------------------------------
 
 
-def predict_pose(run, replay, latency=0.0, gain_scale=1.0) -> np.ndarray:
-    """(N, 3) predicted tip in P (m): the commands ``latency`` (s) late,
-    followed with the nominal arm's deviation (``replay`` - commands)
-    scaled by 1 / ``gain_scale``, as a softer servo deviates more."""
+def predict_pose(
+    run, replay, latency=0.0, lag=0.0, compliance=0.0
+) -> np.ndarray:
+    """(N, 3) predicted tip in P (m): the nominal arm's replay ``latency``
+    (s) late, ``lag`` (s) behind along its own velocity (a first-order lag
+    beyond the nominal arm's), and raised along the paper's normal by
+    ``compliance`` (m/N) times the measured force (0.2 s averaged, as the
+    arm yields to it). Each may be negative: an arm faster or stiffer than
+    the nominal one."""
     t = run.t
     late = t - latency
-    commanded = np.column_stack(
-        [np.interp(late, t, run.commanded[:, i]) for i in range(3)]
-    )
     replayed = np.column_stack(
         [np.interp(late, t, replay[:, i]) for i in range(3)]
     )
-    return commanded + (replayed - commanded) / gain_scale
+    velocity = np.gradient(replay, run.dt, axis=0)
+    velocity = np.column_stack(
+        [np.interp(late, t, velocity[:, i]) for i in range(3)]
+    )
+    predicted = replayed - lag * velocity
+    predicted[:, 2] += compliance * smoothed_force(run)
+    return predicted
+
+
+def smoothed_force(run) -> np.ndarray:
+    """The measured force (N) averaged over 0.2 s, 0 where not pressing."""
+    window = max(1, int(round(0.2 / run.dt)))
+    kernel = np.ones(window) / window
+    force = np.convolve(np.nan_to_num(run.force), kernel, mode="same")
+    return np.where(sections.contact_mask(run.measured[:, 2]), force, 0.0)
 
 
 def surface_of(

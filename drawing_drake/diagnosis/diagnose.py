@@ -71,30 +71,38 @@ def diagnose(
     *,
     heldout: int | None = None,
     effects=None,
+    tolerances=None,
     jobs: int = 1,
     scheduler: str | None = None,
     progress: bool = True,
 ) -> "Diagnosis":
     """Diagnose the run directories; returns the report and what its plots
-    need. See the module docstring."""
+    need. See the module docstring.
+
+    Args:
+      tolerances: per signal (``pose``, ``force``, ``width``), the material
+        tolerance overriding ``gap.default_tolerances``: a number (SI), or
+        a string ``"P%"`` (force and width: of the nominal force or the
+        reference width).
+    """
     directories = list(directories)
     if heldout is None:
         heldout = default_heldout(len(directories))
     names = check_effect_names(effects)
     runs = load_runs(directories, heldout=heldout)
-    replays = _replay(runs, jobs=jobs, scheduler=scheduler, progress=progress)
+    tolerance = resolve_tolerances(runs, tolerances)
+    replays, notes = _replay(
+        runs, jobs=jobs, scheduler=scheduler, progress=progress
+    )
     folds = _folds(len(runs), heldout)
-    floors = gap.floors(runs)
     stages = {}
     for stage, signal, unit in catalog.STAGES:
         candidates = [n for n in names if catalog.BY_NAME[n].stage == stage]
+        data = (runs, replays, folds)
+        if stage == "tracking":
+            data = _replayed_only(runs, replays, heldout)
         stages[stage] = _diagnose_stage(
-            stage,
-            signal,
-            unit,
-            candidates,
-            (runs, replays, folds),
-            floors[signal],
+            stage, signal, unit, candidates, data, tolerance[signal]
         )
     return Diagnosis(
         runs=runs,
@@ -102,7 +110,60 @@ def diagnose(
         stages=stages,
         heldout=heldout,
         folds=folds,
-        report=_report(runs, replays, stages, heldout, folds),
+        report=_report(runs, replays, stages, heldout, folds, notes),
+    )
+
+
+def resolve_tolerances(runs, overrides=None) -> dict:
+    """The material tolerance per signal (SI): ``gap.default_tolerances``
+    with ``overrides`` (see ``diagnose``) applied."""
+    tolerance = gap.default_tolerances(runs)
+    relative_to = {
+        "force": tolerance["force"] / gap.FORCE_TOLERANCE_FRACTION,
+        "width": tolerance["width"] / gap.WIDTH_TOLERANCE_FRACTION,
+    }
+    for signal, value in (overrides or {}).items():
+        if signal not in tolerance:
+            raise InputError(
+                f"--tolerance {signal}: not a signal; the signals are "
+                f"{list(tolerance)}."
+            )
+        if isinstance(value, str) and value.strip().endswith("%"):
+            if signal == "pose":
+                raise InputError(
+                    f"--tolerance pose={value}: a pose tolerance is a "
+                    "length in m, not a percentage."
+                )
+            fraction = _number(signal, value.strip()[:-1]) / 100.0
+            tolerance[signal] = fraction * relative_to[signal]
+        else:
+            tolerance[signal] = _number(signal, value)
+    return tolerance
+
+
+def _number(signal, text) -> float:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(
+            f"--tolerance {signal}={text}: must be a positive number (m for "
+            "pose and width, N for force) or a percentage such as 2%."
+        )
+    return value
+
+
+def _replayed_only(runs, replays, heldout):
+    """The tracking stage's data: the runs whose replay succeeded, and
+    their folds; None when too few to cross-validate."""
+    kept = [k for k, replay in enumerate(replays) if replay is not None]
+    if len(kept) < heldout + 2:
+        return None
+    return (
+        [runs[k] for k in kept],
+        [replays[k] for k in kept],
+        _folds(len(kept), heldout),
     )
 
 
@@ -127,7 +188,10 @@ def _replay_job(job):
     from drawing_drake.scenario import LoadScenario
 
     scenario_yaml, plan = job
-    measured = replay_pose(LoadScenario(scenario_text=scenario_yaml), plan)
+    try:
+        measured = replay_pose(LoadScenario(scenario_text=scenario_yaml), plan)
+    except InputError as error:
+        return str(error)
     return np.column_stack([measured["x"], measured["y"], measured["z"]])
 
 
@@ -150,7 +214,10 @@ def nominal_scenario(run, theta: float, theta0: float, K_d: float):
     return scenario
 
 
-def _replay(runs, **parallel) -> list[np.ndarray]:
+def _replay(runs, **parallel):
+    """Each run's commands through the nominal station: the (N, 3) tip,
+    or None where the station cannot replay them (joint speed or range),
+    with a note naming the run and why."""
     from drawing_drake.experiments.runner import run_all
     from drawing_drake.scenario import dump_scenario
 
@@ -167,7 +234,18 @@ def _replay(runs, **parallel) -> list[np.ndarray]:
         )
         for run in runs
     ]
-    return run_all(_replay_job, work, description="replays", **parallel)
+    results = run_all(_replay_job, work, description="replays", **parallel)
+    replays, notes = [], []
+    for run, result in zip(runs, results, strict=True):
+        if isinstance(result, str):
+            replays.append(None)
+            notes.append(
+                f"{run.name}: not replayed, so left out of the tracking "
+                f"stage ({result})"
+            )
+        else:
+            replays.append(result)
+    return replays, notes
 
 
 # --- Cross-validation -------------------------------------------------------
@@ -222,12 +300,14 @@ def cross_validate(stage, effects, runs, replays, folds) -> CrossValidation:
     return CrossValidation(tuple(effects), stats, residuals, fits, full)
 
 
-def explains(before: float, after: float, floor: float) -> bool:
-    """Whether shrinking a gap from ``before`` to ``after`` explains it:
-    by ``EXPLAINED_SHRINK``, or to under ``floor`` by ``RESOLVED_SHRINK``."""
-    shrink = gap.shrink(before, after)
+def explains(before: float, after: dict, tolerance: float) -> bool:
+    """Whether shrinking a gap from ``before`` to ``after`` (pooled)
+    explains it: by ``EXPLAINED_SHRINK``, or by ``RESOLVED_SHRINK`` to a
+    gap that is no longer significant (``gap.judge``)."""
+    shrink = gap.shrink(before, after["gap"])
+    resolved = not gap.judge(after, tolerance)["significant"]
     return shrink >= EXPLAINED_SHRINK or (
-        after < floor and shrink >= RESOLVED_SHRINK
+        resolved and shrink >= RESOLVED_SHRINK
     )
 
 
@@ -235,28 +315,54 @@ def _complexity(effect, cv) -> int:
     return effect.complexity(cv.full.variants.get(effect.name))
 
 
-def _diagnose_stage(stage, signal, unit, candidates, data, floor):
-    runs, replays, folds = data
-    nominal = cross_validate(stage, [], runs, replays, folds)
-    before = nominal.pooled()
-    significant = before["gap"] > floor
+def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
+    """One stage's nominal gap, its significance and, when significant,
+    the ranked effects and the choice; ``data`` is (runs, replays, folds),
+    or None when the stage cannot be judged (no run replayed)."""
     result = {
         "stage": stage,
         "signal": signal,
         "unit": unit,
-        "nominal": nominal,
-        "before": before,
-        "floor": floor,
-        "significant": bool(significant),
-        "gap_interval": gap.bootstrap_gap(nominal.stats),
+        "tolerance": tolerance,
         "ranking": [],
         "chosen": [],
-        "final": nominal,
         "status": "within_noise",
+        "reason": None,
     }
-    if not significant or not candidates:
-        if significant:
-            result["status"] = "unexplained"
+    if data is None:
+        nan = math.nan
+        result.update(
+            runs=[],
+            nominal=None,
+            final=None,
+            before=gap.pooled([]),
+            floor=tolerance,
+            gap_interval=[nan, nan],
+            significant=False,
+            judged={"detectable": False, "material": False},
+            status="not_judged",
+            reason="too few runs replayed",
+        )
+        return result
+    runs, replays, folds = data
+    nominal = cross_validate(stage, [], runs, replays, folds)
+    before = nominal.pooled()
+    judged = gap.judge(before, tolerance)
+    result.update(
+        runs=runs,
+        nominal=nominal,
+        final=nominal,
+        before=before,
+        floor=max(before["resolvable"], tolerance),
+        gap_interval=gap.bootstrap_gap(nominal.stats),
+        significant=judged["significant"],
+        judged=judged,
+        reason=judged["reason"],
+    )
+    if not judged["significant"]:
+        return result
+    if not candidates:
+        result["status"] = "unexplained"
         return result
     ranking = []
     for name in candidates:
@@ -278,8 +384,9 @@ def _diagnose_stage(stage, signal, unit, candidates, data, floor):
     result["ranking"] = ranking
     best = ranking[0]
     chosen, final = [best["name"]], best["cv"]
-    left = final.pooled()["gap"]
-    if left > max(floor, MATERIAL * before["gap"]):
+    left = final.pooled()
+    still = gap.judge(left, tolerance)["significant"]
+    if still and left["gap"] > MATERIAL * before["gap"]:
         # What the best single effect leaves is material: another effect
         # may act too. Try every pair of the leading candidates, since
         # the best pair need not contain the best single effect.
@@ -293,9 +400,9 @@ def _diagnose_stage(stage, signal, unit, candidates, data, floor):
                 pairs.append((cv.pooled()["gap"], [first, second], cv))
         if pairs:
             value, names, cv = min(pairs, key=lambda p: p[0])
-            if value <= (1.0 - FURTHER_SHRINK) * left:
+            if value <= (1.0 - FURTHER_SHRINK) * left["gap"]:
                 chosen, final = names, cv
-    if not explains(before["gap"], final.pooled()["gap"], floor):
+    if not explains(before["gap"], final.pooled(), tolerance):
         result["status"] = "unexplained"
         return result
     result["chosen"] = chosen
@@ -307,7 +414,7 @@ def _diagnose_stage(stage, signal, unit, candidates, data, floor):
 # --- The report -------------------------------------------------------------
 
 
-def _report(runs, replays, stages, heldout, folds) -> dict:
+def _report(runs, replays, stages, heldout, folds, notes) -> dict:
     from drawing_drake.diagnosis.advice import advice
 
     gaps = {}
@@ -322,7 +429,11 @@ def _report(runs, replays, stages, heldout, folds) -> dict:
             "noise": s["before"]["noise"],
             "gap": s["before"]["gap"],
             "gap_interval": s["gap_interval"],
+            "resolvable": s["before"]["resolvable"],
+            "tolerance": s["tolerance"],
             "floor": s["floor"],
+            "detectable": s["judged"]["detectable"],
+            "material": s["judged"]["material"],
             "significant": s["significant"],
         }
         where_stages.append(
@@ -330,7 +441,10 @@ def _report(runs, replays, stages, heldout, folds) -> dict:
         )
         if s["significant"]:
             for run, r, st in zip(
-                runs, s["nominal"].residuals, s["nominal"].stats, strict=True
+                s["runs"],
+                s["nominal"].residuals,
+                s["nominal"].stats,
+                strict=True,
             ):
                 spans += gap.spans(
                     run, r, signal, math.sqrt(st.noise_variance), s["floor"]
@@ -376,8 +490,9 @@ def _report(runs, replays, stages, heldout, folds) -> dict:
                 "gamma_deg": math.degrees(run.tool.gamma),
                 "d0": run.tool.d0,
                 "samples": len(run.t),
+                "replayed": replay is not None,
             }
-            for run in runs
+            for run, replay in zip(runs, replays, strict=True)
         ],
         "heldout": heldout,
         "folds": len(folds),
@@ -390,6 +505,7 @@ def _report(runs, replays, stages, heldout, folds) -> dict:
         "where": {"stages": where_stages, "first": first, "spans": spans[:12]},
         "effects": effects,
         "verdict": verdict,
+        "notes": list(notes),
     }
     report["verdict"]["advice"] = advice(report)
     return report
@@ -397,17 +513,46 @@ def _report(runs, replays, stages, heldout, folds) -> dict:
 
 def _lab_tracking_lag(tracking) -> dict | None:
     """The lab's arm against the modelled one, as ``tracking_lag``'s
-    parameters: none beyond it when the tracking gap is within noise, the
-    fitted ones when ``tracking_lag`` explains it, else unknown (None)."""
+    parameters: none beyond it when the tracking gap is not significant,
+    the fitted ones when ``tracking_lag`` explains it, else unknown
+    (None)."""
+    if tracking["status"] == "not_judged":
+        return None
     if not tracking["significant"]:
-        return {"latency": 0.0, "gain_scale": 1.0}
+        return {"latency": 0.0, "lag": 0.0, "compliance": 0.0}
     if "tracking_lag" not in tracking["chosen"]:
         return None
     (entry,) = [e for e in tracking["ranking"] if e["name"] == "tracking_lag"]
     return entry["cv"].full.effect_params(catalog.BY_NAME["tracking_lag"])
 
 
+def _signal_verdict(s) -> dict:
+    """One signal's answer: its stage, status (``within_noise``,
+    ``explained``, ``unexplained`` or ``not_judged``), why a gap that is not
+    significant is within noise, the effects, and the held-out gap before
+    and after them."""
+    before = s["before"]["gap"]
+    after = before if s["final"] is None else s["final"].pooled()["gap"]
+    interval = None
+    if s["significant"]:
+        interval = gap.bootstrap_shrink(s["nominal"].stats, s["final"].stats)
+    return {
+        "stage": s["stage"],
+        "status": s["status"],
+        "reason": s["reason"],
+        "effects": list(s["chosen"]),
+        "heldout_gap_before": before,
+        "heldout_gap_after": after,
+        "shrink": gap.shrink(before, after) if s["significant"] else None,
+        "shrink_interval": interval,
+    }
+
+
 def _verdict(stages) -> dict:
+    """The overall verdict, summarising the per-signal ones: unexplained
+    when any significant gap is, explained when every one is, within noise
+    when none is significant."""
+    per_signal = {s["signal"]: _signal_verdict(s) for s in stages.values()}
     significant = [s for s in stages.values() if s["significant"]]
     if not significant:
         return {
@@ -415,24 +560,12 @@ def _verdict(stages) -> dict:
             "effect": None,
             "shrink": None,
             "shrink_interval": None,
-            "per_signal": {},
+            "per_signal": per_signal,
         }
-    per_signal = {}
     names = []
     weights_before = weights_after = 0.0
     for s in significant:
         after = s["final"].pooled()["gap"]
-        per_signal[s["signal"]] = {
-            "stage": s["stage"],
-            "status": s["status"],
-            "effects": list(s["chosen"]),
-            "heldout_gap_before": s["before"]["gap"],
-            "heldout_gap_after": after,
-            "shrink": gap.shrink(s["before"]["gap"], after),
-            "shrink_interval": gap.bootstrap_shrink(
-                s["nominal"].stats, s["final"].stats
-            ),
-        }
         names += s["chosen"]
         weights_before += (s["before"]["gap"] / s["floor"]) ** 2
         weights_after += (after / s["floor"]) ** 2
@@ -441,7 +574,9 @@ def _verdict(stages) -> dict:
     if names:
         effect = names[0] if len(names) == 1 else names
     total = gap.shrink(math.sqrt(weights_before), math.sqrt(weights_after))
-    intervals = [p["shrink_interval"] for p in per_signal.values()]
+    intervals = [
+        per_signal[s["signal"]]["shrink_interval"] for s in significant
+    ]
     return {
         "status": "unexplained" if unexplained else "explained",
         "effect": None if unexplained and not names else effect,

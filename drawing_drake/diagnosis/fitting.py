@@ -70,7 +70,8 @@ def residual(fit: StageFit, run, replay=None) -> np.ndarray:
             run,
             replay,
             latency=get("tracking_lag", "latency", 0.0),
-            gain_scale=get("tracking_lag", "gain_scale", 1.0),
+            lag=get("tracking_lag", "lag", 0.0),
+            compliance=get("tracking_lag", "compliance", 0.0),
         )
         return run.measured - predicted
     if fit.stage == "force":
@@ -251,6 +252,7 @@ def _solve(problem, x0, free, variants, depth, runs, replays):
         x = _latency_grid(
             stacked, x, [n for n, f in zip(names, free, strict=True) if f]
         )
+        x = np.clip(x, np.asarray(lower)[free], np.asarray(upper)[free])
     solution = least_squares(
         stacked,
         x,
@@ -262,12 +264,32 @@ def _solve(problem, x0, free, variants, depth, runs, replays):
 
 
 def _latency_grid(stacked, x0, names):
-    """A coarse start for the latency, whose cost is bumpy between steps."""
+    """A start for the tracking fit: for each latency on a grid (its cost
+    is bumpy between steps), the lag and compliance by linear least squares
+    (the prediction is linear in them); the best of the grid."""
     i = names.index("tracking_lag.latency")
-    best, best_cost = x0, np.inf
-    for latency in np.arange(0.0, 0.1, 0.002):
+    linear = [
+        names.index(f"tracking_lag.{p}")
+        for p in ("lag", "compliance")
+        if f"tracking_lag.{p}" in names
+    ]
+    best, best_cost = np.asarray(x0, float), np.inf
+    for latency in np.arange(-0.02, 0.05 + 1e-9, 0.002):
         x = np.array(x0, float)
         x[i] = latency
+        for j in linear:
+            x[j] = 0.0
+        base = stacked(x)
+        if linear:
+            columns = []
+            for j in linear:
+                unit = x.copy()
+                unit[j] = 1e-3 if j == linear[0] else 1e-6
+                columns.append((stacked(unit) - base) / (unit[j]))
+            A = np.column_stack(columns)
+            solution = np.linalg.lstsq(A, -base, rcond=None)[0]
+            for j, value in zip(linear, solution, strict=True):
+                x[j] = value
         cost = float(np.sum(stacked(x) ** 2))
         if cost < best_cost:
             best, best_cost = x, cost

@@ -1,31 +1,34 @@
-"""How big a gap is, against what noise, and where along the stroke.
+"""How big a gap is, against what noise, whether it matters, and where.
 
 A residual (measured - predicted) is noise plus a systematic part. The
-noise variance is estimated from the data: half the variance of successive
-differences (robustly, by their median absolute deviation), which a smooth
-systematic gap barely touches. The *gap* of a signal is the systematic RMS
-at the scale where the diagnosis says where a gap lies: the RMS of the
-residual's moving average over ``WINDOW`` samples (0.2 s at the paper's
-8 ms), less the noise that average keeps (its variance over the samples
-averaged), ``sqrt(max(mean(m^2 - noise^2 / n), 0))``. Averaging first keeps
-the noise's own scatter out of the gap: on the raw residual, a 30 mN
-sensor's sampling scatter alone reads as a "gap" of up to 9 mN on eight runs;
-on the averaged one, 1-2 mN. A gap is significant when it exceeds the
-signal's floor: the smallest systematic error a lab can resolve and act on
-(``FLOOR``), which is an instrument property, not a tuning knob:
+*gap* of a signal is the systematic RMS at the scale where the diagnosis
+says where a gap lies: the RMS of the residual's moving average over
+``WINDOW`` samples (0.2 s at the paper's 8 ms), less the noise that average
+keeps, ``sqrt(max(mean(m^2 - noise^2 / n), 0))``.
 
-- pose: 30 um, a UR5e's rated pose repeatability (ISO 9283, +-0.03 mm);
-- force: 0.02 N, the resolution of a wrist force/torque sensor under
-  averaging;
-- width: a twentieth of the camera's pixel on the paper (from the runs'
-  ``camera.yaml`` and image size; 3.9 um for the simulated 4K camera):
-  three to five times the sub-pixel method's own error on clean
-  photographs (0.010-0.017 px, ``scripts/bench_measure.py``), so a camera
-  in good order stays under it. Strokes a few pixels wide are measured
-  less well (the blur's widening must be undone): 0.14 px on the 2.5 px
-  fine line of ``bench_measure``. So the floor rises to
-  ``FINE_LINE_FLOOR_PIXELS`` for strokes that narrow, linearly from
-  ``WIDE_STROKE_PIXELS``.
+The noise is estimated from the data's successive differences, which a
+smooth systematic part barely touches, robustly, and with its
+sample-to-sample correlation (``window_noise_variance``). The correlation
+matters: noise correlated
+from sample to sample (a camera whose neighbouring cross-sections share
+pixels, a filtered sensor) keeps more of its variance in a window's
+average than white noise does; taken as white, its remainder reads as a
+gap. ``noise`` is reported as the white noise that would leave the same
+variance in a window's average.
+
+A gap is judged two ways (``judge``):
+
+- **detectable**, from the data's own scatter: the systematic mean square
+  exceeds ``DETECT_Z`` standard errors, the standard error from how the
+  blocks of ``2 WINDOW`` samples of every run scatter about it, times
+  ``NOISE_ESTIMATE_INFLATION`` for the noise estimate's own error;
+- **material**: above a tolerance that means something for the drawing
+  (``default_tolerances``): width 1 % of the reference width, force 2 % of
+  the nominal force, pose 0.1 mm. ``--tolerance`` overrides them.
+
+A gap is *significant* when it is both. No floor is a constant tuned to
+one set of instruments: a noisy sensor's floor rises with its noise, a
+quiet one's falls.
 """
 
 import dataclasses as dc
@@ -33,35 +36,32 @@ import math
 
 import numpy as np
 
-#: The smallest systematic gap worth reporting, per signal (SI); the
-#: width's is ``WIDTH_FLOOR_PIXELS`` of the camera's pixel.
-FLOOR = {"pose": 30e-6, "force": 0.02}
-WIDTH_FLOOR_PIXELS = 0.05
-#: Strokes at least this wide (px) take ``WIDTH_FLOOR_PIXELS``; strokes
-#: ``FINE_LINE_PIXELS`` wide or narrower take ``FINE_LINE_FLOOR_PIXELS``.
-WIDE_STROKE_PIXELS = 4.0
-FINE_LINE_PIXELS = 2.5
-FINE_LINE_FLOOR_PIXELS = 0.15
+#: Tolerances: pose (m) absolute; force a fraction of the nominal force,
+#: width of the reference width.
+POSE_TOLERANCE = 1e-4
+FORCE_TOLERANCE_FRACTION = 0.02
+WIDTH_TOLERANCE_FRACTION = 0.01
+#: A gap is detectable when its mean square exceeds this many standard
+#: errors; the block scatter under-reads the standard error by about a
+#: quarter, the noise estimate's own error (``tests/test_gap.py``).
+DETECT_Z = 3.0
+NOISE_ESTIMATE_INFLATION = 1.3
 
 
-def width_floor_pixels(width_pixels):
-    """The width floor (px) for strokes ``width_pixels`` wide."""
-    return np.interp(
-        width_pixels,
-        [FINE_LINE_PIXELS, WIDE_STROKE_PIXELS],
-        [FINE_LINE_FLOOR_PIXELS, WIDTH_FLOOR_PIXELS],
-    )
-
-
-def floors(runs) -> dict:
-    """FLOOR with the width's for these runs' cameras and strokes: the
-    median over runs of the floor at the run's median width."""
-    per_run = []
-    for run in runs:
-        widths = run.width[np.isfinite(run.width)]
-        pixels = np.median(widths) / run.pixel_size if len(widths) else 0.0
-        per_run.append(float(width_floor_pixels(pixels)) * run.pixel_size)
-    return {**FLOOR, "width": float(np.median(per_run))}
+def default_tolerances(runs) -> dict:
+    """The material tolerance per signal (SI) for these runs: pose
+    ``POSE_TOLERANCE``; force ``FORCE_TOLERANCE_FRACTION`` of the median
+    force measured in contact; width ``WIDTH_TOLERANCE_FRACTION`` of the
+    median reference width."""
+    force = np.concatenate([run.force[run.measured[:, 2] < 0] for run in runs])
+    widths = np.concatenate([run.reference_width for run in runs])
+    return {
+        "pose": POSE_TOLERANCE,
+        "force": FORCE_TOLERANCE_FRACTION * float(np.median(force))
+        if len(force)
+        else math.nan,
+        "width": WIDTH_TOLERANCE_FRACTION * float(np.median(widths)),
+    }
 
 
 #: Samples in the moving average that finds where a gap lies (0.2 s at
@@ -76,13 +76,18 @@ class ResidualStats:
     Attributes:
       sum_squares: sum over samples of |r|^2.
       count: samples with a residual.
-      noise_variance: per-sample noise variance (summed over components).
+      noise_variance: per-sample white-equivalent noise variance (summed
+        over components): ``WINDOW`` times the variance the noise leaves
+        in a window's average.
       smoothed_sum_squares: sum over samples of |m|^2, m the residual's
         moving average over ``WINDOW`` samples.
       smoothed_noise_share: sum over those samples of 1/n, n the samples
         each average took: the noise variance the averages keep, per unit
         of ``noise_variance``.
       smoothed_count: samples with a moving average.
+      block_sums, block_counts: per block of ``2 WINDOW`` of those
+        samples, the sum of |m|^2 - noise_variance / n and how many
+        samples: the scatter that sets the gap's standard error.
     """
 
     sum_squares: float
@@ -91,6 +96,55 @@ class ResidualStats:
     smoothed_sum_squares: float = 0.0
     smoothed_noise_share: float = 0.0
     smoothed_count: int = 0
+    block_sums: tuple = ()
+    block_counts: tuple = ()
+
+
+def window_noise_variance(r) -> float:
+    """White-equivalent per-sample noise variance of residual ``r`` ((N,)
+    or (N, k), NaN skipped), summed over components.
+
+    Each component's noise is read from its successive differences, which
+    a systematic part smooth from sample to sample barely touches: their
+    variance (by the median absolute deviation) and their lag-one
+    correlation, which is -1/2 for white noise and -(1 - rho) / 2 for noise
+    correlated rho from sample to sample (AR(1)). Such noise's average over
+    many samples keeps ``(1 + rho) / (1 - rho)`` times the variance white
+    noise of its variance keeps.
+    """
+    r = np.asarray(r, float)
+    if r.ndim == 1:
+        r = r[:, None]
+    return float(sum(_column_noise(column) for column in r.T))
+
+
+#: The sample-to-sample correlation the noise estimate accepts.
+NOISE_CORRELATION_RANGE = (-0.5, 0.9)
+
+
+def _column_noise(column) -> float:
+    steps = np.diff(column)
+    valid = np.isfinite(steps)
+    if valid.sum() < 3:
+        return 0.0
+    variance = _robust_variance(steps[valid])
+    pairs = valid[1:] & valid[:-1]
+    rho = 0.0
+    if pairs.sum() > 4:
+        scale = 4.0 * math.sqrt(variance)
+        clipped = np.clip(steps, -scale, scale)
+        a, b = clipped[:-1][pairs], clipped[1:][pairs]
+        denominator = math.sqrt(float(np.sum(a * a) * np.sum(b * b)))
+        if denominator > 0:
+            rho = 1.0 + 2.0 * float(np.sum(a * b)) / denominator
+    low, high = NOISE_CORRELATION_RANGE
+    rho = min(max(rho, low), high)
+    return variance * (1.0 + rho) / (2.0 * (1.0 - rho) ** 2)
+
+
+def _robust_variance(values) -> float:
+    mad = np.median(np.abs(values - np.median(values)))
+    return float((1.4826 * mad) ** 2)
 
 
 def summarise(residual) -> ResidualStats:
@@ -99,51 +153,97 @@ def summarise(residual) -> ResidualStats:
     if r.ndim == 1:
         r = r[:, None]
     valid = np.all(np.isfinite(r), axis=1)
-    noise = 0.0
-    for column in r[valid].T:
-        if len(column) > 3:
-            steps = np.diff(column)
-            mad = np.median(np.abs(steps - np.median(steps)))
-            noise += (1.4826 * mad) ** 2 / 2.0
     masked = np.where(valid[:, None], r, np.nan)
+    noise = window_noise_variance(masked)
     smoothed, averaged = _moving_average(masked, WINDOW, counts=True)
     kept = np.all(np.isfinite(smoothed), axis=1)
+    if kept.any():
+        share = 1.0 / averaged[kept, 0]
+        excess = np.sum(smoothed[kept] ** 2, axis=1) - noise * share
+    else:
+        share = np.zeros(0)
+        excess = np.sum(r[valid] ** 2, axis=1) - noise
+    block = 2 * WINDOW
+    edges = range(0, len(excess), block)
     return ResidualStats(
         float(np.sum(r[valid] ** 2)),
         int(valid.sum()),
         float(noise),
         float(np.sum(smoothed[kept] ** 2)),
-        float(np.sum(1.0 / averaged[kept, 0])),
+        float(np.sum(share)),
         int(kept.sum()),
+        tuple(float(np.sum(excess[i : i + block])) for i in edges),
+        tuple(len(excess[i : i + block]) for i in edges),
     )
 
 
 def pooled(stats: list[ResidualStats]) -> dict:
-    """RMS, noise and gap (systematic RMS) over several runs' residuals.
+    """RMS, noise and gap over several runs' residuals, with the gap's
+    detectability.
 
+    Returns ``rms``, ``noise`` (white-equivalent per-sample SD), ``gap``
+    (systematic RMS), ``mean_square`` (the systematic mean square, which
+    noise alone scatters about 0), ``standard_error`` (of that mean
+    square, inflated for the noise estimate's error) and ``resolvable``
+    (the smallest gap these runs detect: ``DETECT_Z`` standard errors).
     The gap is from the moving averages; runs too short to average (under
     half a ``WINDOW`` of samples) count by their raw residual instead.
     """
     count = sum(s.count for s in stats)
     if count == 0:
-        return {"rms": math.nan, "noise": math.nan, "gap": math.nan}
+        return {
+            "rms": math.nan,
+            "noise": math.nan,
+            "gap": math.nan,
+            "mean_square": math.nan,
+            "standard_error": math.nan,
+            "resolvable": math.nan,
+        }
     mean_square = sum(s.sum_squares for s in stats) / count
     noise = sum(s.noise_variance * s.count for s in stats) / count
-    systematic = count_systematic = 0.0
-    for s in stats:
-        if s.smoothed_count > 0:
-            systematic += (
-                s.smoothed_sum_squares
-                - s.noise_variance * s.smoothed_noise_share
-            )
-            count_systematic += s.smoothed_count
-        else:
-            systematic += s.sum_squares - s.noise_variance * s.count
-            count_systematic += s.count
+    sums = np.concatenate([s.block_sums for s in stats])
+    counts = np.concatenate([s.block_counts for s in stats])
+    total = float(np.sum(counts))
+    systematic = float(np.sum(sums)) / total if total else 0.0
+    error = math.inf
+    if len(sums) > 1:
+        scatter = np.sum((sums - systematic * counts) ** 2)
+        error = (
+            NOISE_ESTIMATE_INFLATION
+            * math.sqrt(scatter * len(sums) / (len(sums) - 1))
+            / total
+        )
     return {
         "rms": math.sqrt(mean_square),
         "noise": math.sqrt(noise),
-        "gap": math.sqrt(max(systematic / count_systematic, 0.0)),
+        "gap": math.sqrt(max(systematic, 0.0)),
+        "mean_square": systematic,
+        "standard_error": error,
+        "resolvable": math.sqrt(DETECT_Z * error),
+    }
+
+
+def judge(pooled_gap: dict, tolerance: float) -> dict:
+    """Whether a pooled gap is ``detectable`` (its mean square over
+    ``DETECT_Z`` standard errors), ``material`` (over ``tolerance``) and
+    so ``significant``; ``reason`` names what a gap that is not
+    significant lacks (None when it is)."""
+    detectable = bool(
+        pooled_gap["mean_square"] > DETECT_Z * pooled_gap["standard_error"]
+    )
+    material = bool(pooled_gap["gap"] > tolerance)
+    reason = None
+    if not detectable and not material:
+        reason = "not detectable, not material"
+    elif not detectable:
+        reason = "not detectable"
+    elif not material:
+        reason = "not material"
+    return {
+        "detectable": detectable,
+        "material": material,
+        "significant": detectable and material,
+        "reason": reason,
     }
 
 

@@ -57,6 +57,27 @@ def _show(signal: str, value) -> str:
     return f"{value * 1e6:.1f} um"
 
 
+def _significance(g: dict) -> str:
+    if g["significant"]:
+        return "yes"
+    lacks = [
+        word
+        for word, flag in (
+            ("detectable", "detectable"),
+            ("material", "material"),
+        )
+        if not g[flag]
+    ]
+    return "no (not " + " nor ".join(lacks) + ")"
+
+
+def _notes(report: dict) -> str:
+    if not report.get("notes"):
+        return ""
+    items = "".join(f"<li>{html.escape(n)}</li>" for n in report["notes"])
+    return f"<p>Notes:</p><ul>{items}</ul>"
+
+
 def _focus_stage(diagnosis: Diagnosis) -> str:
     """The stage the plots show: the first significant one, else width."""
     for stage, _, _ in catalog.STAGES:
@@ -93,7 +114,7 @@ def _residual_map(diagnosis: Diagnosis, stage: str) -> str:
     limit = max(
         float(np.nanpercentile(np.abs(np.concatenate(values)), 98)), 1e-12
     )
-    for run, size in zip(diagnosis.runs, values, strict=True):
+    for run, size in zip(s["runs"], values, strict=True):
         points = axes.scatter(
             run.measured[:, 0] * 1e3,
             run.measured[:, 1] * 1e3,
@@ -222,8 +243,9 @@ def render_html(diagnosis: Diagnosis) -> str:
         f"<td>{_show(signal, g['rms'])}</td>"
         f"<td>{_show(signal, g['noise'])}</td>"
         f"<td>{_show(signal, g['gap'])}</td>"
-        f"<td>{_show(signal, g['floor'])}</td>"
-        f"<td>{'yes' if g['significant'] else 'no'}</td></tr>"
+        f"<td>{_show(signal, g['resolvable'])}</td>"
+        f"<td>{_show(signal, g['tolerance'])}</td>"
+        f"<td>{_significance(g)}</td></tr>"
         for signal, g in report["gap"].items()
         if "floor" in g
     )
@@ -271,8 +293,12 @@ held-out gap shrink {e(shrink_text)}.</p>
 </div>
 <h2>The gap (held-out runs, nominal model)</h2>
 <table><tr><th>signal</th><th>stage</th><th>RMS</th><th>noise</th>
-<th>systematic gap</th><th>floor</th><th>significant</th></tr>
+<th>systematic gap</th><th>detectable above</th><th>tolerance</th>
+<th>significant</th></tr>
 {gap_rows}</table>
+<p>A gap is significant when it is both detectable (above what these runs'
+own scatter resolves) and material (above the tolerance).</p>
+{_notes(report)}
 <p>The planning model's own width law ({e(planning["width_law"])}) differs
 from the world's swept ellipse by {
         _show("width", planning["rms_against_world"])

@@ -63,6 +63,7 @@ class DiagnosisRun:
       sections: the camera's cross-sections, for predicting widths there.
       pixel_size: the camera's pixel on the paper at the image centre (m),
         from ``camera.yaml``.
+      reference_width: the wanted width at each reference sample (m).
       info: the run's ``run.yaml`` (its station layout, when it has one,
         sets up the replay).
     """
@@ -81,6 +82,7 @@ class DiagnosisRun:
     width: np.ndarray
     sections: sections.Sections
     pixel_size: float
+    reference_width: np.ndarray = dc.field(default_factory=lambda: np.zeros(0))
     info: object = None
 
     @property
@@ -212,6 +214,7 @@ def _load(directory: Path) -> DiagnosisRun:
         width=width,
         sections=cuts,
         pixel_size=_pixel_size(log.H_paper_from_image, log.canvas.shape),
+        reference_width=np.asarray(log.reference.width, float),
         info=log.info,
     )
 

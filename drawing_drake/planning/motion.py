@@ -124,7 +124,7 @@ def plan_headings(plan: Plan, gamma: float) -> np.ndarray:
     return headings
 
 
-def _solve_path(targets, q_seed, labels):
+def _solve_path(targets, q_seed, labels, check_limits=True):
     """IK along ``targets`` from ``q_seed``; ``labels[k]`` names sample k."""
     q = np.empty((len(targets), 6))
     seed = np.asarray(q_seed, dtype=float)
@@ -135,9 +135,28 @@ def _solve_path(targets, q_seed, labels):
                 f"{labels[k]} is unreachable for the UR5e (IK error "
                 f"{error:.3g}); move the stroke or the paper (paper.X_WP)."
             )
-        kinematics.check_joint_limits(solution, labels[k])
+        if check_limits:
+            kinematics.check_joint_limits(solution, labels[k])
         q[k] = seed = solution
     return q
+
+
+def turns_to_fit(q) -> np.ndarray:
+    """Per joint, the whole turns (2 pi k, smallest |k| first) that bring
+    the joint's range over ``q`` (N, 6) inside the UR5e's limits; 0 where
+    none does or none is needed. A joint turned a whole turn reaches the
+    same pose, so a wrist that would run past its limit along a stroke
+    starts a turn away instead."""
+    limit = kinematics.POSITION_LIMIT
+    shift = np.zeros(q.shape[1])
+    for j in range(q.shape[1]):
+        low, high = float(np.min(q[:, j])), float(np.max(q[:, j]))
+        for k in (0, -1, 1, -2, 2):
+            turn = 2 * math.pi * k
+            if low + turn >= -limit and high + turn <= limit:
+                shift[j] = turn
+                break
+    return shift
 
 
 def _labels(what, points, times):
@@ -174,42 +193,54 @@ def plan_to_joint_trajectory(plan: Plan, layout: ArmLayout) -> JointTrajectory:
 
     q_start = layout.initial_position
     (X_hover,) = tool0_targets(layout, [points[0] + hover], [headings[0]])
-    q_hover = _solve_path(
-        [X_hover],
-        q_start,
-        _labels(
-            f"hovering {motion.hover_height * 1e3:.0f} mm above plan sample 0",
-            [points[0] + hover],
-            [plan.t[0]],
-        ),
-    )[0]
-    # A quintic move peaks at 1.875 times its mean speed: stretch the
-    # approach until that stays within the limit.
-    limit = 0.95 * SPEED_MARGIN * kinematics.VELOCITY_LIMIT
-    needed = 1.875 * float(np.max(np.abs(q_hover - q_start))) / limit
-    approach = max(approach, int(math.ceil(needed / dt)))
-    q_approach = _smooth_joint_move(q_start, q_hover, approach + 1)[:-1]
+    hover_label = _labels(
+        f"hovering {motion.hover_height * 1e3:.0f} mm above plan sample 0",
+        [points[0] + hover],
+        [plan.t[0]],
+    )
+    q_hover = _solve_path([X_hover], q_start, hover_label, False)[0]
 
     s = np.linspace(0.0, 1.0, down + 1)[:-1]
     descent = [points[0] + hover * (1 - v) for v in s]
     X_down = tool0_targets(layout, descent, [headings[0]] * down)
-    times = (approach + np.arange(down)) * dt
-    q_down = _solve_path(
-        X_down, q_hover, _labels("touch-down", descent, times - times[-1] - dt)
-    )
+    times = np.arange(down) * dt
+    down_labels = _labels("touch-down", descent, times - times[-1] - dt)
+    q_down = _solve_path(X_down, q_hover, down_labels, False)
 
     X_draw = tool0_targets(layout, points, headings)
     labels = [
         label.replace("plan", f"plan sample {k}", 1)
         for k, label in enumerate(_labels("plan", points, plan.t))
     ]
-    q_draw = _solve_path(X_draw, q_down[-1], labels)
+    q_draw = _solve_path(X_draw, q_down[-1], labels, False)
 
     s = np.linspace(0.0, 1.0, up + 1)[1:]
     ascent = [points[-1] + hover * v for v in s]
     X_up = tool0_targets(layout, ascent, [headings[-1]] * up)
     times = plan.t[-1] + np.arange(1, up + 1) * dt
-    q_up = _solve_path(X_up, q_draw[-1], _labels("lift-off", ascent, times))
+    up_labels = _labels("lift-off", ascent, times)
+    q_up = _solve_path(X_up, q_draw[-1], up_labels, False)
+
+    # The wrist's start angle: whole turns so that the stroke's range of
+    # every joint fits its limits.
+    shift = turns_to_fit(np.vstack([[q_hover], q_down, q_draw, q_up]))
+    q_hover = q_hover + shift
+    q_down, q_draw, q_up = q_down + shift, q_draw + shift, q_up + shift
+    for q_part, part_labels in (
+        ([q_hover], hover_label),
+        (q_down, down_labels),
+        (q_draw, labels),
+        (q_up, up_labels),
+    ):
+        for q_k, label in zip(q_part, part_labels, strict=True):
+            kinematics.check_joint_limits(q_k, label)
+
+    # A quintic move peaks at 1.875 times its mean speed: stretch the
+    # approach until that stays within the limit.
+    limit = 0.95 * SPEED_MARGIN * kinematics.VELOCITY_LIMIT
+    needed = 1.875 * float(np.max(np.abs(q_hover - q_start))) / limit
+    approach = max(approach, int(math.ceil(needed / dt)))
+    q_approach = _smooth_joint_move(q_start, q_hover, approach + 1)[:-1]
 
     q = np.vstack([q_approach, q_down, q_draw, q_up])
     trajectory = JointTrajectory(
