@@ -23,10 +23,11 @@ seed=0, sensor="ur5e") and scaled(spec, factor).
 
 Width measurement on effect-free strokes, against the true swept width at
 the same samples (check.py, quiet sensor, middle 80 % of each stroke): a
-systematic error of about +0.3 % on the 0.4 mm lines (gamma 0) and about
--0.2 % on the 1.1 mm lines (gamma 50), i.e. within +-2 um; each sample
-scatters by 4-7 um. The homography read off the fiducials is within about
-7 um of the truth.
+systematic error of +0.40 to +0.55 % (+1.6 to +2.2 um) on the 0.4 mm lines
+(gamma 0) and -0.14 to -0.27 % (-1.2 to -3.1 um) on the 0.85-1.15 mm lines
+(gamma 50); each sample scatters by 5-8 um. The homography read off the
+fiducials is within about 7 um of the truth at the sheet's centre.
+One set of six runs takes 4-7 s on two cores.
 """
 
 from .effects import CASES, case, scaled, truth

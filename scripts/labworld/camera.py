@@ -2,8 +2,9 @@
 
 - Sensor 2592 x 1944 px, focal length 3600 px, principal point at the centre,
   no lens distortion. It hangs 0.32 m above the table, 60 mm in front of
-  the sheet's centre (towards y < 0), looking at the centre: about
-  0.085-0.095 mm per pixel across the sheet, a perspective of ~10 deg.
+  the sheet's centre (towards y < 0), looking at the centre: 0.087 mm
+  per pixel at the sheet's near edge to 0.094 mm at its far edge (a view
+  about 10 deg off the normal).
 - Each run's sheet lies on the table up to 2 mm and 1 deg away from its
   nominal place, so each photograph has its own homography.
 - Six printed fiducial squares (6 mm, at 8 mm from the sheet's edges, at the

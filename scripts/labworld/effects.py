@@ -56,7 +56,7 @@ def _cases():
         ),
         (
             "force_stiffening",
-            _spec({"force_nonlinearity": {"stiffening": 5e-3}}),
+            _spec({"force_nonlinearity": {"stiffening": 8e-3}}),
         ),
         (
             "wear_force_power",

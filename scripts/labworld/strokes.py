@@ -2,8 +2,9 @@
 
 Each stroke is a turtle path: straight pieces and circular pieces joined
 tangentially (a line; an arc of radius 20-40 mm sweeping 70-120 deg; an L or
-a V corner rounded by an 8 mm fillet, the arm slowing to 40 % of its speed
-there). The time law rises from rest over 0.3 s (a smoothstep), cruises at
+a V corner (a turn of 90 or 120 deg) rounded by a 10 mm fillet, the arm
+slowing to 30 % of its speed there, so that the wrist turns at most about
+90 deg/s). The time law rises from rest over 0.3 s (a smoothstep), cruises at
 15-35 mm/s and comes to rest at a constant deceleration over the last few
 millimetres; the stroke starts and ends pressed (the plan's z presses from
 its first sample). Every point stays 25 mm inside the A5 sheet and the
@@ -36,7 +37,7 @@ D0 = {0: 1.0e-3, 50: 1.9e-3}
 THETA = -2000.0
 THETA0 = 0.0
 K_D = 1.0e-3
-FILLET = 0.008
+FILLET = 0.010
 
 
 @dataclass
@@ -111,7 +112,8 @@ def _time_law(total, v0, dip_at=None, rise=0.3, fine=1e-3):
     while total - s > 1e-7 and t < 30.0:
         v = v0 * max(_smoothstep(t / rise), 0.02)
         if dip_at is not None:
-            v *= 1.0 - 0.6 * np.exp(-(((s - dip_at) / 0.01) ** 2))
+            centre, half = dip_at
+            v *= 1.0 - 0.7 * np.exp(-(((s - centre) / half) ** 4))
         v *= np.sqrt(min(1.0, (total - s) / u_stop))
         s = min(total, s + v * fine)
         t += fine
@@ -140,7 +142,7 @@ def _pieces(kind, rng, v0):
         (leg1, 0.0),
         (arc, sign / FILLET),
         (leg2, 0.0),
-    ], leg1 + 0.5 * arc
+    ], (leg1 + 0.5 * arc, 0.5 * arc + 0.004)
 
 
 def make_plan(kind: str, gamma_deg: int, rng) -> Plan:

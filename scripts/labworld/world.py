@@ -150,7 +150,11 @@ def simulate(plan, effects, sensor: str, rng) -> Motion:
         ("z", plan.z),
         ("phi", phi_cmd),
     ):
-        u = np.interp(t - latency, plan.t, series)
+        # the filter below lags a ramp by tau - STEP / 2: sample the command
+        # half a step earlier so that the lag is tau
+        u = np.interp(
+            t - latency - (STEP / 2 if tau > 0 else 0), plan.t, series
+        )
         arm[name] = _lag(u, tau)
     x, y, z_servo = arm["x"], arm["y"], arm["z"]
     z_surf = surface_height(effects, x, y)
@@ -173,8 +177,8 @@ def simulate(plan, effects, sensor: str, rng) -> Motion:
         rate = rate * (step / STEP / v_ref) ** q
     d = plan.d0 + offset + np.concatenate([[0.0], np.cumsum(rate * step)])
     chip = effects.get("tip_chip")
+    t_chip = rng.uniform(0.4, 0.6) * t[-1]  # drawn always: same noise after
     if chip is not None:
-        t_chip = rng.uniform(0.4, 0.6) * t[-1]
         d = d + np.where(t >= t_chip, chip["step"], 0.0)
     alpha, beta = tip.axes(d, strokes.M_SLOPE, plan.gamma)
     spread = (effects.get("graphite_spread") or {}).get("per_newton", 0.0)
