@@ -133,13 +133,16 @@ def test_width_effect_fits_recover_their_parameters(name, kwargs, tolerance):
 
 
 @pytest.mark.parametrize(
-    "latency, lag, compliance",
+    "latency, lag, compliance, scale",
     [
-        (0.010, 0.004, 3e-5),  # a slower, softer arm than the nominal
-        (-0.002, -0.003, -8e-6),  # a faster, stiffer one
+        (0.010, 0.004, 3e-5, 1.0),  # a slower, softer arm than the nominal
+        (-0.002, -0.003, -8e-6, 1.0),  # a faster, stiffer one
+        (0.002, 0.004, 1e-6, 0.0),  # a Cartesian arm: none of its deviation
     ],
 )
-def test_tracking_lag_fit_recovers_the_arm_both_ways(latency, lag, compliance):
+def test_tracking_lag_fit_recovers_the_arm_both_ways(
+    latency, lag, compliance, scale
+):
     runs = _runs_with()
     replays = []
     for run in runs:
@@ -148,7 +151,12 @@ def test_tracking_lag_fit_recovers_the_arm_both_ways(latency, lag, compliance):
         replay[:, 2] += 40e-6 * run.force
         replays.append(replay)
         run.measured = catalog.predict_pose(
-            run, replay, latency=latency, lag=lag, compliance=compliance
+            run,
+            replay,
+            latency=latency,
+            lag=lag,
+            compliance=compliance,
+            deviation_scale=scale,
         )
     fit = fitting.fit_stage("tracking", ["tracking_lag"], runs, replays)
     params = fit.effect_params(catalog.BY_NAME["tracking_lag"])
@@ -157,6 +165,7 @@ def test_tracking_lag_fit_recovers_the_arm_both_ways(latency, lag, compliance):
         latency + lag, abs=5e-4
     )
     assert params["compliance"] == pytest.approx(compliance, rel=0.1)
+    assert params["deviation_scale"] == pytest.approx(scale, abs=0.05)
 
 
 def test_the_report_names_the_arms_figures_and_the_labs():
@@ -171,7 +180,12 @@ def test_the_report_names_the_arms_figures_and_the_labs():
 
     runs = _runs_with()
     scenarios = [nominal_scenario(run, -2000.0, 0.0, 1e-3) for run in runs]
-    fitted = {"latency": 0.010, "lag": 0.02, "compliance": 2e-5}
+    fitted = {
+        "latency": 0.010,
+        "lag": 0.02,
+        "compliance": 2e-5,
+        "deviation_scale": 1.0,
+    }
     arm = arm_figures(scenarios, fitted)
     # The modelled arm is the default driver, servoJ's figures (the tip
     # stiffness is the runs' median: the same at every pencil angle here).
@@ -207,7 +221,12 @@ def test_the_report_names_the_arms_figures_and_the_labs():
     # tracking gap leaves it unknown.
     assert _lab_tracking_lag(
         {"significant": False, "status": "within_noise"}
-    ) == {"latency": 0.0, "lag": 0.0, "compliance": 0.0}
+    ) == {
+        "latency": 0.0,
+        "lag": 0.0,
+        "compliance": 0.0,
+        "deviation_scale": 1.0,
+    }
     assert (
         _lab_tracking_lag(
             {"significant": True, "status": "unexplained", "chosen": []}
@@ -223,6 +242,20 @@ def test_the_report_names_the_arms_figures_and_the_labs():
     assert faster["latency"] == pytest.approx(0.002)
     assert faster["bandwidth"] is None
     assert faster["tip_stiffness"] == pytest.approx(1e5)
+    # A Cartesian arm (none of the modelled deviation): its own 6 ms and
+    # 150 kN/m.
+    cartesian = arm_figures(
+        scenarios,
+        {
+            "latency": 0.002,
+            "lag": 0.004,
+            "compliance": 1 / 1.5e5,
+            "deviation_scale": 0.0,
+        },
+    )["lab"]
+    assert cartesian["latency"] == pytest.approx(0.002)
+    assert cartesian["bandwidth"] == pytest.approx(1 / (2 * math.pi * 0.004))
+    assert cartesian["tip_stiffness"] == pytest.approx(1.5e5)
     unknown = arm_figures(scenarios, None)
     assert unknown["lab"] is None
     assert "unknown" in _arm_rows(unknown)
@@ -337,9 +370,7 @@ def test_tolerances_default_to_the_drawing_and_can_be_overridden():
         resolve_tolerances(runs, {"force": "-3"})
 
 
-def test_tolerance_options_are_checked_before_any_run_is_read(
-    capsys, tmp_path
-):
+def test_tolerance_options_are_checked_before_any_run_is_read(capsys, tmp_path):
     for option, message in (
         ("width", "give SIGNAL=VALUE"),
         ("colour=1%", "'colour' is not a signal"),
@@ -545,3 +576,30 @@ def test_a_missing_path_is_named_before_the_count(tmp_path):
     (tmp_path / "notes.txt").write_text("")
     with pytest.raises(InputError, match="notes.txt: not a directory"):
         diagnose([there, tmp_path / "notes.txt"])
+
+
+@pytest.mark.parametrize(
+    "noise, removed", [(1.75, True), (0.03, False)], ids=["ur5e", "quiet"]
+)
+def test_a_runs_sensor_zero_is_a_nuisance_within_what_a_tare_leaves(
+    noise, removed
+):
+    # A 0.3 N offset on one run: under the UR5e's 1.75 N a tare over 0.2 s
+    # leaves 0.35 N of error, so it is that run's zero; under a 30 mN
+    # sensor it cannot be, and stays in the residual, all but 3 x 6 mN.
+    rng = np.random.default_rng(5)
+    run = _synthetic_run(0, gamma=0.0)
+    predicted = catalog.predict_force(run, -2000.0, 0.0)
+    run.force = predicted + 0.3 + noise * rng.standard_normal(len(run.t))
+    fit = fitting.StageFit(
+        "force", (), {"theta": -2000.0, "theta0": 0.0}, {}, 1e-3
+    )
+    left = np.mean(fitting.residual(fit, run))
+    offset = np.mean(run.force - predicted)
+    bound = fitting.SENSOR_ZERO_SIGMAS * fitting.tare_error(run)
+    assert fitting.tare_error(run) == pytest.approx(noise / 5, rel=0.15)
+    if removed:
+        assert left == pytest.approx(0.0, abs=1e-12)
+    else:
+        assert left == pytest.approx(offset - bound, abs=1e-12)
+        assert left > 0.25

@@ -80,7 +80,8 @@ def effect_sentence(effect: dict, arm: dict | None = None) -> str:
         return (
             "The arm does not follow its commands as the simulated arm "
             f"does: it answers {_signed_ms(p['latency'])} in latency and "
-            f"{_signed_ms(p['lag'])} in lag, and yields "
+            f"{_signed_ms(p['lag'])} in lag, deviates "
+            f"{p['deviation_scale']:.2f} times as much as it, and yields "
             f"{_signed_um_per_n(p['compliance'])} under the contact force. "
             "Set the simulated driver's figures to the lab's below, or "
             "check the servoJ lookahead time and gain, the control rate and "

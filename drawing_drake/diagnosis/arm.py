@@ -6,11 +6,7 @@ makes it.
 The figures are the simulated driver's (``drawing_drake.servo``): the
 command ``latency`` (s), the tracking ``bandwidth`` (Hz, None for none)
 and the ``tip_stiffness`` along the paper's normal (N/m). ``tracking_lag``
-is fitted against the modelled arm, in either direction: its ``latency``
-adds to the arm's; its ``lag`` adds to the low-pass's time constant
-1 / (2 pi bandwidth), which gives the lab's bandwidth (the same velocity
-feedforward sent to both); its ``compliance`` adds to the tip's, 1 / tip
-stiffness.
+is fitted against the modelled arm, in either direction (``lab_figures``).
 """
 
 import copy
@@ -56,20 +52,23 @@ def arm_figures(scenarios, tracking_lag=None) -> dict:
 
 
 def lab_figures(modelled: dict, tracking_lag: dict) -> dict:
-    """The modelled arm's figures with a fitted ``tracking_lag`` added:
-    latency plus ``latency``; the low-pass's time constant plus ``lag``
-    (bandwidth None when that leaves none); tip compliance plus
-    ``compliance`` (stiffness None when that leaves none)."""
+    """The lab's arm read off a fitted ``tracking_lag``, to first order:
+    the modelled arm's deviation from its commands scaled by
+    ``deviation_scale`` (a), so its latency, its low-pass's time constant
+    1 / (2 pi bandwidth) and its tip compliance scale by a, plus the fitted
+    ``latency``, ``lag`` and ``compliance``. Bandwidth or stiffness None
+    when that leaves none."""
+    scale = tracking_lag.get("deviation_scale", 1.0)
     bandwidth = modelled["bandwidth"]
     constant = 0.0 if bandwidth is None else 1.0 / (2 * np.pi * bandwidth)
-    constant += tracking_lag["lag"]
+    constant = scale * constant + tracking_lag["lag"]
     stiffness = modelled["tip_stiffness"]
     lab_stiffness = None
     if stiffness is not None:
-        compliance = 1.0 / stiffness + tracking_lag["compliance"]
+        compliance = scale / stiffness + tracking_lag["compliance"]
         lab_stiffness = 1.0 / compliance if compliance > 0 else None
     return {
-        "latency": modelled["latency"] + tracking_lag["latency"],
+        "latency": scale * modelled["latency"] + tracking_lag["latency"],
         "bandwidth": 1.0 / (2 * np.pi * constant) if constant > 0 else None,
         "tip_stiffness": lab_stiffness,
     }

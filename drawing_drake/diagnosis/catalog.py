@@ -78,11 +78,11 @@ CATALOG = (
     Effect(
         "tracking_lag",
         "tracking",
-        ("latency", "lag", "compliance"),
-        (0.0, 0.0, 0.0),
-        (-0.02, -0.05, -2e-5),
-        (0.05, 0.2, 2e-4),
-        (1e-3, 1e-3, 1e-6),
+        ("latency", "lag", "compliance", "deviation_scale"),
+        (0.0, 0.0, 0.0, 1.0),
+        (-0.02, -0.05, -2e-5, 0.0),
+        (0.05, 0.2, 2e-4, 3.0),
+        (1e-3, 1e-3, 1e-6, 0.1),
     ),
     Effect(
         "surface_height",
@@ -168,24 +168,29 @@ PLANNING_MODEL_EFFECTS = ("ellipse_projection",)
 
 
 def predict_pose(
-    run, replay, latency=0.0, lag=0.0, compliance=0.0
+    run, replay, latency=0.0, lag=0.0, compliance=0.0, deviation_scale=1.0
 ) -> np.ndarray:
-    """(N, 3) predicted tip in P (m): the nominal arm's replay ``latency``
-    (s) late, ``lag`` (s) behind along its own velocity (a first-order lag
-    beyond the nominal arm's), and raised along the paper's normal by
-    ``compliance`` (m/N) times the measured force (0.2 s averaged, as the
-    arm yields to it). Each may be negative: an arm faster or stiffer than
-    the nominal one."""
+    """(N, 3) predicted tip in P (m), for an arm that differs from the
+    nominal one either way: the commands ``latency`` (s) late, plus
+    ``deviation_scale`` times the nominal arm's own deviation from them
+    (``replay`` - commands; 1: the nominal arm, 0: an arm with none),
+    ``lag`` (s) behind along the commands' velocity (a first-order lag),
+    and raised along the paper's normal by ``compliance`` (m/N) times the
+    measured force (0.2 s averaged, as the arm yields to it). Latency, lag
+    and compliance may be negative: faster or stiffer than the nominal
+    arm."""
     t = run.t
     late = t - latency
-    replayed = np.column_stack(
-        [np.interp(late, t, replay[:, i]) for i in range(3)]
-    )
-    velocity = np.gradient(replay, run.dt, axis=0)
-    velocity = np.column_stack(
-        [np.interp(late, t, velocity[:, i]) for i in range(3)]
-    )
-    predicted = replayed - lag * velocity
+
+    def delayed(values):
+        return np.column_stack(
+            [np.interp(late, t, values[:, i]) for i in range(3)]
+        )
+
+    commanded = delayed(run.commanded)
+    deviation = delayed(replay) - commanded
+    velocity = delayed(np.gradient(run.commanded, run.dt, axis=0))
+    predicted = commanded + deviation_scale * deviation - lag * velocity
     predicted[:, 2] += compliance * smoothed_force(run)
     return predicted
 

@@ -519,7 +519,12 @@ def _lab_tracking_lag(tracking) -> dict | None:
     if tracking["status"] == "not_judged":
         return None
     if not tracking["significant"]:
-        return {"latency": 0.0, "lag": 0.0, "compliance": 0.0}
+        return {
+            "latency": 0.0,
+            "lag": 0.0,
+            "compliance": 0.0,
+            "deviation_scale": 1.0,
+        }
     if "tracking_lag" not in tracking["chosen"]:
         return None
     (entry,) = [e for e in tracking["ranking"] if e["name"] == "tracking_lag"]

@@ -1,7 +1,8 @@
 """Fitting a stage's model, nominal or with effects, on a set of runs.
 
 A stage model is its nominal parameters (force: theta, theta0; width: K_d;
-tracking: none) plus the parameters of the effects added to it. Fits are
+tracking: none) plus the parameters of the effects added to it, and its
+nuisances: the force sensor's zero, per run (``_less_sensor_zero``). Fits are
 least squares over every sample of the given runs; an effect with variants
 (``force_nonlinearity``: stiffening or saturating) is fitted as each, and
 the better kept.
@@ -13,7 +14,7 @@ import itertools
 import numpy as np
 from scipy.optimize import least_squares
 
-from drawing_drake.diagnosis import catalog, sections
+from drawing_drake.diagnosis import catalog, gap, sections
 
 NOMINAL_PARAMS = {
     "tracking": (),
@@ -72,6 +73,7 @@ def residual(fit: StageFit, run, replay=None) -> np.ndarray:
             latency=get("tracking_lag", "latency", 0.0),
             lag=get("tracking_lag", "lag", 0.0),
             compliance=get("tracking_lag", "compliance", 0.0),
+            deviation_scale=get("tracking_lag", "deviation_scale", 1.0),
         )
         return run.measured - predicted
     if fit.stage == "force":
@@ -96,7 +98,7 @@ def residual(fit: StageFit, run, replay=None) -> np.ndarray:
             surface=surface,
             nonlinearity=nonlinearity,
         )
-        return run.force - predicted
+        return _less_sensor_zero(run.force - predicted, run)
     predicted = catalog.predict_width(
         run,
         v["K_d"],
@@ -107,6 +109,41 @@ def residual(fit: StageFit, run, replay=None) -> np.ndarray:
         per_newton=get("graphite_spread", "per_newton", 0.0),
     )
     return run.width - predicted
+
+
+#: A run's own sensor zero may differ from the set's by this many times
+#: the error a tare over ``gap.WINDOW`` samples of its noise leaves.
+SENSOR_ZERO_SIGMAS = 3.0
+
+
+def _less_sensor_zero(residual, run) -> np.ndarray:
+    """A force residual less its run's own sensor zero: its mean, within
+    ``SENSOR_ZERO_SIGMAS`` times the error a tare over 0.2 s of the run's
+    sensor noise leaves. Each stroke's tare leaves its own zero (0.1-0.3 N
+    under a UR5e's noise), which is a nuisance, not an effect; an offset
+    larger than a tare can leave stays in the residual, as a quiet sensor's
+    runs keep a force law's offsets from run to run."""
+    valid = np.isfinite(residual)
+    if not valid.any():
+        return residual
+    bound = SENSOR_ZERO_SIGMAS * tare_error(run)
+    zero = float(np.clip(np.mean(residual[valid]), -bound, bound))
+    return residual - zero
+
+
+def tare_error(run) -> float:
+    """The error (N) a tare over ``gap.WINDOW`` samples of ``run``'s
+    measured force noise leaves: the noise's SD (from successive
+    differences, which the force's own smooth changes barely touch) over
+    sqrt(WINDOW)."""
+    cached = getattr(run, "_tare_error", None)
+    if cached is None:
+        steps = np.diff(run.force[np.isfinite(run.force)])
+        mad = np.median(np.abs(steps - np.median(steps)))
+        noise = (1.4826 * mad) ** 2 / 2.0
+        cached = float(np.sqrt(noise / gap.WINDOW))
+        run._tare_error = cached
+    return cached
 
 
 def fit_stage(stage, effect_names, runs, replays=None) -> StageFit:
@@ -263,32 +300,37 @@ def _solve(problem, x0, free, variants, depth, runs, replays):
     return make(solution.x), float(2.0 * solution.cost), len(solution.fun)
 
 
+#: The tracking prediction is linear in these, given the latency; the
+#: step used to read each one's column.
+_LINEAR_TRACKING = {"lag": 1e-3, "compliance": 1e-6, "deviation_scale": 1.0}
+
+
 def _latency_grid(stacked, x0, names):
     """A start for the tracking fit: for each latency on a grid (its cost
-    is bumpy between steps), the lag and compliance by linear least squares
-    (the prediction is linear in them); the best of the grid."""
+    is bumpy between steps), the parameters the prediction is linear in
+    by linear least squares; the best of the grid."""
     i = names.index("tracking_lag.latency")
     linear = [
-        names.index(f"tracking_lag.{p}")
-        for p in ("lag", "compliance")
+        (names.index(f"tracking_lag.{p}"), step)
+        for p, step in _LINEAR_TRACKING.items()
         if f"tracking_lag.{p}" in names
     ]
     best, best_cost = np.asarray(x0, float), np.inf
     for latency in np.arange(-0.02, 0.05 + 1e-9, 0.002):
         x = np.array(x0, float)
         x[i] = latency
-        for j in linear:
+        for j, _ in linear:
             x[j] = 0.0
         base = stacked(x)
         if linear:
             columns = []
-            for j in linear:
+            for j, step in linear:
                 unit = x.copy()
-                unit[j] = 1e-3 if j == linear[0] else 1e-6
-                columns.append((stacked(unit) - base) / (unit[j]))
+                unit[j] = step
+                columns.append((stacked(unit) - base) / step)
             A = np.column_stack(columns)
             solution = np.linalg.lstsq(A, -base, rcond=None)[0]
-            for j, value in zip(linear, solution, strict=True):
+            for (j, _), value in zip(linear, solution, strict=True):
                 x[j] = value
         cost = float(np.sum(stacked(x) ** 2))
         if cost < best_cost:
