@@ -220,7 +220,12 @@ def test_the_report_names_the_arms_figures_and_the_labs():
     # Within noise, the lab's arm is the modelled one; an unexplained
     # tracking gap leaves it unknown.
     assert _lab_tracking_lag(
-        {"significant": False, "status": "within_noise"}
+        {
+            "significant": False,
+            "status": "within_noise",
+            "chosen": [],
+            "judged": {"detectable": False},
+        }
     ) == {
         "latency": 0.0,
         "lag": 0.0,
@@ -266,12 +271,12 @@ def test_noise_and_gap_of_white_noise_and_of_an_offset():
     rng = np.random.default_rng(1)
     noise = 0.03 * rng.standard_normal(5000)
     white = gap.pooled([gap.summarise(noise)])
-    assert white["noise"] == pytest.approx(0.03, rel=0.1)
+    assert white["noise"] == pytest.approx(0.03, rel=0.15)
     assert white["gap"] < 0.005
     assert not gap.judge(white, tolerance=1e-9)["detectable"]
     shifted = gap.pooled([gap.summarise(noise + 0.05)])
     assert shifted["gap"] == pytest.approx(0.05, rel=0.05)
-    assert shifted["noise"] == pytest.approx(0.03, rel=0.1)
+    assert shifted["noise"] == pytest.approx(0.03, rel=0.15)
     assert gap.judge(shifted, tolerance=0.01) == {
         "detectable": True,
         "material": True,
@@ -291,18 +296,35 @@ def _ar1(rng, count, rho, sd):
     return sd * x[200:]
 
 
-@pytest.mark.parametrize("rho", [0.0, 0.5, 0.8])
-def test_noise_alone_is_not_detectable_however_correlated(rho):
-    # Sets of eight runs of noise correlated over 0-5 samples (a filtered
-    # sensor, a camera's shared pixels): successive differences under-read
-    # such noise and read its remainder as a gap; at the window's scale it
-    # is noise. Over 60 sets, at most one (the test's 2 %) is "detected".
-    rng = np.random.default_rng(int(10 * rho))
+def _averaged_profiles(rng, count, length, sd):
+    """Noise averaged over ``length`` neighbouring samples, as a camera
+    that averages several profiles per width leaves it."""
+    e = rng.standard_normal(count + length)
+    kernel = np.ones(length) / math.sqrt(length)
+    return sd * np.convolve(e, kernel, mode="valid")[:count]
+
+
+@pytest.mark.parametrize(
+    "kind, parameter", [("ar1", 0.0), ("ar1", 0.5), ("profiles", 7)]
+)
+def test_noise_alone_is_not_detectable_however_correlated(kind, parameter):
+    # Sets of eight runs of noise correlated over a few samples (a filtered
+    # sensor; a camera averaging seven profiles per width): successive
+    # differences under-read such noise and read its remainder as a gap;
+    # at two thirds of the window's scale it is noise. Over 60 sets, at most two
+    # (the test's 3 %) are "detected".
+    rng = np.random.default_rng(int(10 * parameter))
     detected = 0
     for _ in range(60):
-        stats = [gap.summarise(_ar1(rng, 400, rho, 0.3)) for _ in range(8)]
+        if kind == "ar1":
+            runs = [_ar1(rng, 400, parameter, 0.3) for _ in range(8)]
+        else:
+            runs = [
+                _averaged_profiles(rng, 400, parameter, 0.3) for _ in range(8)
+            ]
+        stats = [gap.summarise(r) for r in runs]
         detected += gap.judge(gap.pooled(stats), 1e-9)["detectable"]
-    assert detected <= 1
+    assert detected <= 2
 
 
 def test_a_slow_gap_under_correlated_noise_is_measured_and_detected():

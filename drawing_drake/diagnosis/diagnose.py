@@ -333,6 +333,7 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
         nan = math.nan
         result.update(
             runs=[],
+            replays=[],
             nominal=None,
             final=None,
             before=gap.pooled([]),
@@ -350,6 +351,7 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
     judged = gap.judge(before, tolerance)
     result.update(
         runs=runs,
+        replays=replays,
         nominal=nominal,
         final=nominal,
         before=before,
@@ -513,22 +515,33 @@ def _report(runs, replays, stages, heldout, folds, notes) -> dict:
 
 def _lab_tracking_lag(tracking) -> dict | None:
     """The lab's arm against the modelled one, as ``tracking_lag``'s
-    parameters: none beyond it when the tracking gap is not significant,
-    the fitted ones when ``tracking_lag`` explains it, else unknown
-    (None)."""
+    parameters: the fitted ones when ``tracking_lag`` explains the tracking
+    gap, or when the gap is detectable but not material (the lab may still
+    want its simulator's arm set right); none beyond the modelled arm when
+    the gap is not detectable; unknown (None) when the gap is unexplained
+    or the stage was not judged."""
     if tracking["status"] == "not_judged":
         return None
-    if not tracking["significant"]:
-        return {
-            "latency": 0.0,
-            "lag": 0.0,
-            "compliance": 0.0,
-            "deviation_scale": 1.0,
-        }
-    if "tracking_lag" not in tracking["chosen"]:
+    effect = catalog.BY_NAME["tracking_lag"]
+    if "tracking_lag" in tracking["chosen"]:
+        (entry,) = [
+            e for e in tracking["ranking"] if e["name"] == "tracking_lag"
+        ]
+        return entry["cv"].full.effect_params(effect)
+    if tracking["significant"]:
         return None
-    (entry,) = [e for e in tracking["ranking"] if e["name"] == "tracking_lag"]
-    return entry["cv"].full.effect_params(catalog.BY_NAME["tracking_lag"])
+    if tracking["judged"]["detectable"] and tracking["runs"]:
+        replays = tracking["replays"]
+        fit = fitting.fit_stage(
+            "tracking", ["tracking_lag"], tracking["runs"], replays
+        )
+        return fit.effect_params(effect)
+    return {
+        "latency": 0.0,
+        "lag": 0.0,
+        "compliance": 0.0,
+        "deviation_scale": 1.0,
+    }
 
 
 def _signal_verdict(s) -> dict:

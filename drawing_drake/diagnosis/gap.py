@@ -6,15 +6,14 @@ says where a gap lies: the RMS of the residual's moving average over
 ``WINDOW`` samples (0.2 s at the paper's 8 ms), less the noise that average
 keeps, ``sqrt(max(mean(m^2 - noise^2 / n), 0))``.
 
-The noise is estimated from the data's successive differences, which a
-smooth systematic part barely touches, robustly, and with its
-sample-to-sample correlation (``window_noise_variance``). The correlation
-matters: noise correlated
-from sample to sample (a camera whose neighbouring cross-sections share
-pixels, a filtered sensor) keeps more of its variance in a window's
-average than white noise does; taken as white, its remainder reads as a
-gap. ``noise`` is reported as the white noise that would leave the same
-variance in a window's average.
+The noise is estimated from the data at two thirds of the window's
+scale, from the second differences of the means of blocks of
+``NOISE_BLOCK`` samples, which a smooth systematic part barely touches
+(``window_noise_variance``). At that scale noise correlated from sample to
+sample (a camera whose neighbouring cross-sections share pixels, a
+filtered sensor) is read whole; read from successive samples, as if
+white, its remainder reads as a gap. ``noise`` is reported as the white
+noise that would leave the same variance in a block's mean.
 
 A gap is judged two ways (``judge``):
 
@@ -52,15 +51,16 @@ def default_tolerances(runs) -> dict:
     """The material tolerance per signal (SI) for these runs: pose
     ``POSE_TOLERANCE``; force ``FORCE_TOLERANCE_FRACTION`` of the median
     force measured in contact; width ``WIDTH_TOLERANCE_FRACTION`` of the
-    median reference width."""
+    mean reference width."""
     force = np.concatenate([run.force[run.measured[:, 2] < 0] for run in runs])
     widths = np.concatenate([run.reference_width for run in runs])
+    widths = widths[np.isfinite(widths) & (widths > 0)]
     return {
         "pose": POSE_TOLERANCE,
         "force": FORCE_TOLERANCE_FRACTION * float(np.median(force))
         if len(force)
         else math.nan,
-        "width": WIDTH_TOLERANCE_FRACTION * float(np.median(widths)),
+        "width": WIDTH_TOLERANCE_FRACTION * float(np.mean(widths)),
     }
 
 
@@ -104,13 +104,15 @@ def window_noise_variance(r) -> float:
     """White-equivalent per-sample noise variance of residual ``r`` ((N,)
     or (N, k), NaN skipped), summed over components.
 
-    Each component's noise is read from its successive differences, which
-    a systematic part smooth from sample to sample barely touches: their
-    variance (by the median absolute deviation) and their lag-one
-    correlation, which is -1/2 for white noise and -(1 - rho) / 2 for noise
-    correlated rho from sample to sample (AR(1)). Such noise's average over
-    many samples keeps ``(1 + rho) / (1 - rho)`` times the variance white
-    noise of its variance keeps.
+    Each component is cut into blocks of ``NOISE_BLOCK`` samples; the
+    second differences of the block means, which a systematic part's
+    trend from block to block barely touches, give the
+    block means' noise variance (a sixth of theirs, robustly, by the median
+    absolute deviation), and ``NOISE_BLOCK`` times it is the white noise
+    that would leave as much in a block's mean. Noise correlated over up
+    to about a block (a filtered sensor, a camera whose neighbouring
+    cross-sections share pixels) is read as noise; correlated over longer,
+    it is systematic.
     """
     r = np.asarray(r, float)
     if r.ndim == 1:
@@ -118,28 +120,26 @@ def window_noise_variance(r) -> float:
     return float(sum(_column_noise(column) for column in r.T))
 
 
-#: The sample-to-sample correlation the noise estimate accepts.
-NOISE_CORRELATION_RANGE = (-0.5, 0.9)
+#: Samples per block in the noise estimate: two thirds of a ``WINDOW``.
+NOISE_BLOCK = 16
 
 
 def _column_noise(column) -> float:
+    count = len(column) // NOISE_BLOCK
+    blocks = column[: count * NOISE_BLOCK].reshape(count, NOISE_BLOCK)
+    filled = np.isfinite(blocks)
+    enough = filled.sum(axis=1) >= NOISE_BLOCK / 2
+    means = np.full(count, np.nan)
+    means[enough] = np.sum(
+        np.where(filled, blocks, 0.0)[enough], axis=1
+    ) / filled[enough].sum(axis=1)
+    second = means[2:] - 2.0 * means[1:-1] + means[:-2]
+    second = second[np.isfinite(second)]
+    if len(second) >= 5:
+        return NOISE_BLOCK * _robust_variance(second) / 6.0
     steps = np.diff(column)
-    valid = np.isfinite(steps)
-    if valid.sum() < 3:
-        return 0.0
-    variance = _robust_variance(steps[valid])
-    pairs = valid[1:] & valid[:-1]
-    rho = 0.0
-    if pairs.sum() > 4:
-        scale = 4.0 * math.sqrt(variance)
-        clipped = np.clip(steps, -scale, scale)
-        a, b = clipped[:-1][pairs], clipped[1:][pairs]
-        denominator = math.sqrt(float(np.sum(a * a) * np.sum(b * b)))
-        if denominator > 0:
-            rho = 1.0 + 2.0 * float(np.sum(a * b)) / denominator
-    low, high = NOISE_CORRELATION_RANGE
-    rho = min(max(rho, low), high)
-    return variance * (1.0 + rho) / (2.0 * (1.0 - rho) ** 2)
+    steps = steps[np.isfinite(steps)]
+    return _robust_variance(steps) / 2.0 if len(steps) > 2 else 0.0
 
 
 def _robust_variance(values) -> float:
