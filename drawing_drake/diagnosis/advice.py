@@ -193,13 +193,14 @@ def advice(report: dict) -> str:
                 f"{detail['stage']} stage) is explained by {names}: adding "
                 f"it shrinks the held-out gap by {detail['shrink']:.0%}."
             )
-            floor = report["gap"][signal]["floor"]
             left = detail["heldout_gap_after"]
-            if left < floor:
+            if detail.get("after_reason"):
+                tolerance = report["gap"][signal]["tolerance"]
                 sentences.append(
-                    f"What it leaves ({_gap_text(signal, left)}) is under the "
-                    f"{_gap_text(signal, floor)} a gap must pass to count: "
-                    "the instruments' own error, or too small to matter."
+                    f"What it leaves ({_gap_text(signal, left)}) no longer "
+                    f"counts ({detail['after_reason']}; tolerance "
+                    f"{_gap_text(signal, tolerance)}): the instruments' own "
+                    "error, or too small to matter."
                 )
             sentences += [
                 effect_sentence(chosen[n], report.get("arm"))

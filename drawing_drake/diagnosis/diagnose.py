@@ -90,6 +90,9 @@ def diagnose(
         heldout = default_heldout(len(directories))
     names = check_effect_names(effects)
     runs = load_runs(directories, heldout=heldout)
+    force_fit = fitting.fit_stage("force", [], runs)
+    for run in runs:
+        run.force_zero = fitting.sensor_zero(force_fit, run)
     tolerance = resolve_tolerances(runs, tolerances)
     replays, notes = _replay(
         runs, jobs=jobs, scheduler=scheduler, progress=progress
@@ -550,7 +553,8 @@ def _signal_verdict(s) -> dict:
     significant is within noise, the effects, and the held-out gap before
     and after them."""
     before = s["before"]["gap"]
-    after = before if s["final"] is None else s["final"].pooled()["gap"]
+    left = s["before"] if s["final"] is None else s["final"].pooled()
+    after = left["gap"]
     interval = None
     if s["significant"]:
         interval = gap.bootstrap_shrink(s["nominal"].stats, s["final"].stats)
@@ -561,6 +565,9 @@ def _signal_verdict(s) -> dict:
         "effects": list(s["chosen"]),
         "heldout_gap_before": before,
         "heldout_gap_after": after,
+        "after_reason": gap.judge(left, s["tolerance"])["reason"]
+        if s["significant"] and s["status"] == "explained"
+        else None,
         "shrink": gap.shrink(before, after) if s["significant"] else None,
         "shrink_interval": interval,
     }

@@ -123,12 +123,23 @@ def _less_sensor_zero(residual, run) -> np.ndarray:
     under a UR5e's noise), which is a nuisance, not an effect; an offset
     larger than a tare can leave stays in the residual, as a quiet sensor's
     runs keep a force law's offsets from run to run."""
+    return residual - _zero_of(residual, run)
+
+
+def _zero_of(residual, run) -> float:
     valid = np.isfinite(residual)
     if not valid.any():
-        return residual
+        return 0.0
     bound = SENSOR_ZERO_SIGMAS * tare_error(run)
-    zero = float(np.clip(np.mean(residual[valid]), -bound, bound))
-    return residual - zero
+    return float(np.clip(np.mean(residual[valid]), -bound, bound))
+
+
+def sensor_zero(fit: "StageFit", run) -> float:
+    """``run``'s sensor zero (N) under the force fit ``fit``: the mean of
+    its force residual, within what a tare leaves."""
+    v = fit.values
+    predicted = catalog.predict_force(run, v["theta"], v["theta0"])
+    return _zero_of(run.force - predicted, run)
 
 
 def tare_error(run) -> float:
