@@ -172,11 +172,9 @@ def test_the_report_names_the_arms_figures_and_the_labs():
     from drawing_drake import servo
     from drawing_drake.diagnosis.advice import effect_sentence
     from drawing_drake.diagnosis.arm import arm_figures
-    from drawing_drake.diagnosis.diagnose import (
-        _lab_tracking_lag,
-        nominal_scenario,
-    )
+    from drawing_drake.diagnosis.replay import nominal_scenario
     from drawing_drake.diagnosis.report import _arm_rows
+    from drawing_drake.diagnosis.verdict import lab_tracking_lag
 
     runs = _runs_with()
     scenarios = [nominal_scenario(run, -2000.0, 0.0, 1e-3) for run in runs]
@@ -219,7 +217,7 @@ def test_the_report_names_the_arms_figures_and_the_labs():
     assert "50 kN/m" in sentence
     # Within noise, the lab's arm is the modelled one; an unexplained
     # tracking gap leaves it unknown.
-    assert _lab_tracking_lag(
+    assert lab_tracking_lag(
         {
             "significant": False,
             "status": "within_noise",
@@ -233,12 +231,12 @@ def test_the_report_names_the_arms_figures_and_the_labs():
         "deviation_scale": 1.0,
     }
     assert (
-        _lab_tracking_lag(
+        lab_tracking_lag(
             {"significant": True, "status": "unexplained", "chosen": []}
         )
         is None
     )
-    assert _lab_tracking_lag({"status": "not_judged"}) is None
+    assert lab_tracking_lag({"status": "not_judged"}) is None
     # A faster, stiffer arm: 2 ms sooner, a low-pass 0.15 s faster (none
     # left), stiffer by 10 um/N of compliance (1 / (20 - 10 um/N)).
     faster = arm_figures(

@@ -20,18 +20,15 @@ shrinks, on runs held out from every fit.
 4. Intervals come from resampling the held-out runs.
 """
 
-import copy
 import dataclasses as dc
 import math
 
-import numpy as np
-
 from drawing_drake.diagnosis import catalog, fitting, gap
-from drawing_drake.diagnosis.arm import arm_figures
+from drawing_drake.diagnosis.replay import replay_runs
 from drawing_drake.diagnosis.runs import load_runs
+from drawing_drake.diagnosis.verdict import build_report
 from drawing_drake.errors import InputError
 
-FORMAT = "drawing-drake-diagnosis/1"
 #: The shrink the best effect must reach for a gap to count as explained;
 #: or this smaller one, when what it leaves is under the floor.
 EXPLAINED_SHRINK = 0.7
@@ -94,7 +91,7 @@ def diagnose(
     for run in runs:
         run.force_zero = fitting.sensor_zero(force_fit, run)
     tolerance = resolve_tolerances(runs, tolerances)
-    replays, notes = _replay(
+    replays, notes = replay_runs(
         runs, jobs=jobs, scheduler=scheduler, progress=progress
     )
     folds = _folds(len(runs), heldout)
@@ -113,7 +110,7 @@ def diagnose(
         stages=stages,
         heldout=heldout,
         folds=folds,
-        report=_report(runs, replays, stages, heldout, folds, notes),
+        report=build_report(runs, replays, stages, heldout, folds, notes),
     )
 
 
@@ -181,74 +178,6 @@ class Diagnosis:
     heldout: int
     folds: list
     report: dict
-
-
-# --- Replays ----------------------------------------------------------------
-
-
-def _replay_job(job):
-    from drawing_drake.run import replay_pose
-    from drawing_drake.scenario import LoadScenario
-
-    scenario_yaml, plan = job
-    try:
-        measured = replay_pose(LoadScenario(scenario_text=scenario_yaml), plan)
-    except InputError as error:
-        return str(error)
-    return np.column_stack([measured["x"], measured["y"], measured["z"]])
-
-
-def nominal_scenario(run, theta: float, theta0: float, K_d: float):
-    """The nominal simulated world for ``run``'s tool and station layout
-    (the default one when the log records none): no effects, no sensor
-    noise, the fitted force map and wear."""
-    from drawing_drake.runlog import apply_layout
-    from drawing_drake.scenario import Scenario
-
-    scenario = Scenario()
-    if run.info is not None:
-        apply_layout(scenario, run.info)
-    scenario.tool = copy.deepcopy(run.tool)
-    scenario.world.theta = theta
-    scenario.world.theta0 = theta0
-    scenario.world.K_d = K_d
-    scenario.world.force_sensor.force_noise = 0.0
-    scenario.world.force_sensor.torque_noise = 0.0
-    return scenario
-
-
-def _replay(runs, **parallel):
-    """Each run's commands through the nominal station: the (N, 3) tip,
-    or None where the station cannot replay them (joint speed or range),
-    with a note naming the run and why."""
-    from drawing_drake.experiments.runner import run_all
-    from drawing_drake.scenario import dump_scenario
-
-    force = fitting.fit_stage("force", [], runs).values
-    wear = fitting.fit_stage("width", [], runs).values
-    work = [
-        (
-            dump_scenario(
-                nominal_scenario(
-                    run, force["theta"], force["theta0"], wear["K_d"]
-                )
-            ),
-            run.plan,
-        )
-        for run in runs
-    ]
-    results = run_all(_replay_job, work, description="replays", **parallel)
-    replays, notes = [], []
-    for run, result in zip(runs, results, strict=True):
-        if isinstance(result, str):
-            replays.append(None)
-            notes.append(
-                f"{run.name}: not replayed, so left out of the tracking "
-                f"stage ({result})"
-            )
-        else:
-            replays.append(result)
-    return replays, notes
 
 
 # --- Cross-validation -------------------------------------------------------
@@ -414,221 +343,3 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
     result["final"] = final
     result["status"] = "explained"
     return result
-
-
-# --- The report -------------------------------------------------------------
-
-
-def _report(runs, replays, stages, heldout, folds, notes) -> dict:
-    from drawing_drake.diagnosis.advice import advice
-
-    gaps = {}
-    where_stages = []
-    spans = []
-    for stage, signal, _ in catalog.STAGES:
-        s = stages[stage]
-        gaps[signal] = {
-            "stage": stage,
-            "unit": s["unit"],
-            "rms": s["before"]["rms"],
-            "noise": s["before"]["noise"],
-            "gap": s["before"]["gap"],
-            "gap_interval": s["gap_interval"],
-            "resolvable": s["before"]["resolvable"],
-            "tolerance": s["tolerance"],
-            "floor": s["floor"],
-            "detectable": s["judged"]["detectable"],
-            "material": s["judged"]["material"],
-            "significant": s["significant"],
-        }
-        where_stages.append(
-            {"stage": stage, "signal": signal, "significant": s["significant"]}
-        )
-        if s["significant"]:
-            for run, r, st in zip(
-                s["runs"],
-                s["nominal"].residuals,
-                s["nominal"].stats,
-                strict=True,
-            ):
-                spans += gap.spans(
-                    run, r, signal, math.sqrt(st.noise_variance), s["floor"]
-                )
-    spans.sort(key=lambda x: -x["peak_over_floor"])
-    gaps["planning_model"] = _planning_model_gap(runs, stages)
-    first = next((w["stage"] for w in where_stages if w["significant"]), None)
-    effects = []
-    for stage, _, _ in catalog.STAGES:
-        s = stages[stage]
-        for entry in s["ranking"]:
-            effect = catalog.BY_NAME[entry["name"]]
-            effects.append(
-                {
-                    "name": entry["name"],
-                    "stage": stage,
-                    "signal": s["signal"],
-                    "params": entry["cv"].full.effect_params(effect),
-                    "heldout_gap_before": s["before"]["gap"],
-                    "heldout_gap_after": entry["after"]["gap"],
-                    "shrink": entry["shrink"],
-                    "shrink_interval": gap.bootstrap_shrink(
-                        s["nominal"].stats, entry["cv"].stats
-                    ),
-                    "complexity": _complexity(effect, entry["cv"]),
-                    "score": entry["score"],
-                    "chosen": entry["name"] in s["chosen"],
-                }
-            )
-    effects.sort(key=lambda e: (not e["chosen"], -e["score"]))
-    verdict = _verdict(stages)
-    nominal = {
-        **stages["force"]["nominal"].full.nominal(),
-        **stages["width"]["nominal"].full.nominal(),
-    }
-    report = {
-        "format": FORMAT,
-        "runs": [
-            {
-                "name": run.name,
-                "path": str(run.path),
-                "source": run.source,
-                "gamma_deg": math.degrees(run.tool.gamma),
-                "d0": run.tool.d0,
-                "samples": len(run.t),
-                "replayed": replay is not None,
-            }
-            for run, replay in zip(runs, replays, strict=True)
-        ],
-        "heldout": heldout,
-        "folds": len(folds),
-        "nominal": nominal,
-        "arm": arm_figures(
-            [nominal_scenario(run, **nominal) for run in runs],
-            _lab_tracking_lag(stages["tracking"]),
-        ),
-        "gap": gaps,
-        "where": {"stages": where_stages, "first": first, "spans": spans[:12]},
-        "effects": effects,
-        "verdict": verdict,
-        "notes": list(notes),
-    }
-    report["verdict"]["advice"] = advice(report)
-    return report
-
-
-def _lab_tracking_lag(tracking) -> dict | None:
-    """The lab's arm against the modelled one, as ``tracking_lag``'s
-    parameters: the fitted ones when ``tracking_lag`` explains the tracking
-    gap, or when the gap is detectable but not material (the lab may still
-    want its simulator's arm set right); none beyond the modelled arm when
-    the gap is not detectable; unknown (None) when the gap is unexplained
-    or the stage was not judged."""
-    if tracking["status"] == "not_judged":
-        return None
-    effect = catalog.BY_NAME["tracking_lag"]
-    if "tracking_lag" in tracking["chosen"]:
-        (entry,) = [
-            e for e in tracking["ranking"] if e["name"] == "tracking_lag"
-        ]
-        return entry["cv"].full.effect_params(effect)
-    if tracking["significant"]:
-        return None
-    if tracking["judged"]["detectable"] and tracking["runs"]:
-        replays = tracking["replays"]
-        fit = fitting.fit_stage(
-            "tracking", ["tracking_lag"], tracking["runs"], replays
-        )
-        return fit.effect_params(effect)
-    return {
-        "latency": 0.0,
-        "lag": 0.0,
-        "compliance": 0.0,
-        "deviation_scale": 1.0,
-    }
-
-
-def _signal_verdict(s) -> dict:
-    """One signal's answer: its stage, status (``within_noise``,
-    ``explained``, ``unexplained`` or ``not_judged``), why a gap that is not
-    significant is within noise, the effects, and the held-out gap before
-    and after them."""
-    before = s["before"]["gap"]
-    left = s["before"] if s["final"] is None else s["final"].pooled()
-    after = left["gap"]
-    interval = None
-    if s["significant"]:
-        interval = gap.bootstrap_shrink(s["nominal"].stats, s["final"].stats)
-    return {
-        "stage": s["stage"],
-        "status": s["status"],
-        "reason": s["reason"],
-        "effects": list(s["chosen"]),
-        "heldout_gap_before": before,
-        "heldout_gap_after": after,
-        "after_reason": gap.judge(left, s["tolerance"])["reason"]
-        if s["significant"] and s["status"] == "explained"
-        else None,
-        "shrink": gap.shrink(before, after) if s["significant"] else None,
-        "shrink_interval": interval,
-    }
-
-
-def _verdict(stages) -> dict:
-    """The overall verdict, summarising the per-signal ones: unexplained
-    when any significant gap is, explained when every one is, within noise
-    when none is significant."""
-    per_signal = {s["signal"]: _signal_verdict(s) for s in stages.values()}
-    significant = [s for s in stages.values() if s["significant"]]
-    if not significant:
-        return {
-            "status": "within_noise",
-            "effect": None,
-            "shrink": None,
-            "shrink_interval": None,
-            "per_signal": per_signal,
-        }
-    names = []
-    weights_before = weights_after = 0.0
-    for s in significant:
-        after = s["final"].pooled()["gap"]
-        names += s["chosen"]
-        weights_before += (s["before"]["gap"] / s["floor"]) ** 2
-        weights_after += (after / s["floor"]) ** 2
-    unexplained = any(s["status"] == "unexplained" for s in significant)
-    effect = None
-    if names:
-        effect = names[0] if len(names) == 1 else names
-    total = gap.shrink(math.sqrt(weights_before), math.sqrt(weights_after))
-    intervals = [
-        per_signal[s["signal"]]["shrink_interval"] for s in significant
-    ]
-    return {
-        "status": "unexplained" if unexplained else "explained",
-        "effect": None if unexplained and not names else effect,
-        "shrink": total,
-        "shrink_interval": [
-            min(i[0] for i in intervals),
-            max(i[1] for i in intervals),
-        ],
-        "per_signal": per_signal,
-    }
-
-
-def _planning_model_gap(runs, stages) -> dict:
-    """The paper's max() width law against the world's swept ellipse, at
-    the nominal wear fitted on all runs (docs/design.md's
-    ``ellipse_projection``)."""
-    K_d = stages["width"]["nominal"].full.values["K_d"]
-    law_vs_world, law_vs_measured = [], []
-    for run in runs:
-        swept = catalog.predict_width(run, K_d)
-        paper = catalog.predict_width(run, K_d, law="paper")
-        law_vs_world.append(gap.summarise(paper - swept))
-        law_vs_measured.append(gap.summarise(run.width - paper))
-    return {
-        "effect": "ellipse_projection",
-        "width_law": "max(alpha cos psi, beta sin psi)",
-        "rms_against_world": gap.pooled(law_vs_world)["rms"],
-        "rms_against_measured": gap.pooled(law_vs_measured)["rms"],
-        "unit": "m",
-    }
