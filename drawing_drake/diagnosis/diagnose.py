@@ -87,9 +87,6 @@ def diagnose(
         heldout = default_heldout(len(directories))
     names = check_effect_names(effects)
     runs = load_runs(directories, heldout=heldout)
-    force_fit = fitting.fit_stage("force", [], runs)
-    for run in runs:
-        run.force_zero = fitting.sensor_zero(force_fit, run)
     tolerance = resolve_tolerances(runs, tolerances)
     replays, notes = replay_runs(
         runs, jobs=jobs, scheduler=scheduler, progress=progress

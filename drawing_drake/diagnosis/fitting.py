@@ -58,6 +58,38 @@ class StageFit:
         )
 
 
+def predicted_force(fit: "StageFit", run) -> np.ndarray:
+    """The force (N) a force-stage fit predicts at ``run``'s measured tip,
+    before the run's sensor zero."""
+    v = fit.values
+
+    def get(effect, name, default):
+        return v.get(f"{effect}.{name}", default)
+
+    surface = None
+    if "surface_height" in fit.effects:
+        effect = catalog.BY_NAME["surface_height"]
+        surface = catalog.surface_of(
+            **{name: v[f"surface_height.{name}"] for name in effect.params}
+        )
+    nonlinearity = None
+    if "force_nonlinearity" in fit.effects:
+        nonlinearity = catalog.nonlinearity_of(
+            fit.variants["force_nonlinearity"],
+            get("force_nonlinearity", "shape", 1.0),
+            v["theta"],
+            fit.reference_depth,
+        )
+    predicted = catalog.predict_force(
+        run,
+        v["theta"],
+        v["theta0"],
+        surface=surface,
+        nonlinearity=nonlinearity,
+    )
+    return predicted
+
+
 def residual(fit: StageFit, run, replay=None) -> np.ndarray:
     """Measured minus predicted for one run: (N, 3) for tracking, (N,)
     otherwise, NaN where nothing was measured."""
@@ -77,27 +109,7 @@ def residual(fit: StageFit, run, replay=None) -> np.ndarray:
         )
         return run.measured - predicted
     if fit.stage == "force":
-        surface = None
-        if "surface_height" in fit.effects:
-            effect = catalog.BY_NAME["surface_height"]
-            surface = catalog.surface_of(
-                **{name: v[f"surface_height.{name}"] for name in effect.params}
-            )
-        nonlinearity = None
-        if "force_nonlinearity" in fit.effects:
-            nonlinearity = catalog.nonlinearity_of(
-                fit.variants["force_nonlinearity"],
-                get("force_nonlinearity", "shape", 1.0),
-                v["theta"],
-                fit.reference_depth,
-            )
-        predicted = catalog.predict_force(
-            run,
-            v["theta"],
-            v["theta0"],
-            surface=surface,
-            nonlinearity=nonlinearity,
-        )
+        predicted = predicted_force(fit, run)
         return _less_sensor_zero(run.force - predicted, run)
     predicted = catalog.predict_width(
         run,
@@ -132,14 +144,6 @@ def _zero_of(residual, run) -> float:
         return 0.0
     bound = SENSOR_ZERO_SIGMAS * tare_error(run)
     return float(np.clip(np.mean(residual[valid]), -bound, bound))
-
-
-def sensor_zero(fit: "StageFit", run) -> float:
-    """``run``'s sensor zero (N) under the force fit ``fit``: the mean of
-    its force residual, within what a tare leaves."""
-    v = fit.values
-    predicted = catalog.predict_force(run, v["theta"], v["theta0"])
-    return _zero_of(run.force - predicted, run)
 
 
 def tare_error(run) -> float:

@@ -64,9 +64,6 @@ class DiagnosisRun:
       pixel_size: the camera's pixel on the paper at the image centre (m),
         from ``camera.yaml``.
       reference_width: the wanted width at each reference sample (m).
-      force_zero: the run's sensor zero (N), as the nominal force fit reads
-        it (``fitting.sensor_zero``): what the width stage's wear and
-        spread take off the measured force.
       info: the run's ``run.yaml`` (its station layout, when it has one,
         sets up the replay).
     """
@@ -86,7 +83,6 @@ class DiagnosisRun:
     sections: sections.Sections
     pixel_size: float
     reference_width: np.ndarray = dc.field(default_factory=lambda: np.zeros(0))
-    force_zero: float = 0.0
     info: object = None
 
     @property
