@@ -627,3 +627,29 @@ def test_a_runs_sensor_zero_is_a_nuisance_within_what_a_tare_leaves(
     else:
         assert left == pytest.approx(offset - bound, abs=1e-12)
         assert left > 0.25
+
+
+@pytest.mark.parametrize("tared_badly", [True, False])
+def test_the_widths_decide_whether_a_runs_zero_is_a_tare_error(tared_badly):
+    # Widths worn by the true force, measured by a UR5e-like 1 N sensor.
+    # With tare errors (offsets on the measured force alone) the width
+    # stage wears by the force less each run's zero; when the offsets are
+    # real force (they wore the tip too), by the measured force.
+    rng = np.random.default_rng(2)
+    runs = _runs_with()
+    offsets = np.array([0.3, -0.2, 0.1, -0.35, 0.25, -0.1])
+    for run, offset in zip(runs, offsets, strict=True):
+        run.force_zero = 0.0
+        if not tared_badly:
+            run.force = run.force + offset
+        run.width = catalog.predict_width(run, 1.0e-3)
+        if tared_badly:
+            run.force = run.force + offset
+        run.force = run.force + rng.standard_normal(len(run.t))
+    assert fitting.choose_wear_force(runs) is tared_badly
+    zeros = np.array([run.force_zero for run in runs])
+    if tared_badly:
+        # The zeros are the tare errors, less their mean (theta0's part).
+        assert zeros == pytest.approx(offsets - offsets.mean(), abs=0.15)
+    else:
+        assert np.all(zeros == 0.0)

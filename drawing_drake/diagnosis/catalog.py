@@ -196,10 +196,13 @@ def predict_pose(
 
 
 def smoothed_force(run) -> np.ndarray:
-    """The measured force (N) averaged over 0.2 s; 0 where not pressing."""
+    """The measured force (N), less the run's ``force_zero``, averaged over
+    0.2 s; 0 where not pressing."""
     window = max(1, int(round(0.2 / run.dt)))
     kernel = np.ones(window) / window
-    force = np.convolve(np.nan_to_num(run.force), kernel, mode="same")
+    force = np.convolve(
+        np.nan_to_num(run.force - run.force_zero), kernel, mode="same"
+    )
     return np.where(sections.contact_mask(run.measured[:, 2]), force, 0.0)
 
 
@@ -251,7 +254,7 @@ def wear_increments(run, *, force_exponent=1.0, speed_coefficient=0.0):
     """Depth gained per unit K_d over each sample step (m N): the world's
     wear law at the measured force and path."""
     step = np.linalg.norm(np.diff(run.measured[:, :2], axis=0), axis=1)
-    force = np.maximum(run.force[:-1], 0.0)
+    force = np.maximum(run.force[:-1] - run.force_zero, 0.0)
     speed = step / run.dt
     # A negative speed coefficient (wear easing with speed) is allowed in
     # the fit; the law's own range check does not know it.

@@ -87,6 +87,7 @@ def diagnose(
         heldout = default_heldout(len(directories))
     names = check_effect_names(effects)
     runs = load_runs(directories, heldout=heldout)
+    fitting.choose_wear_force(runs)
     tolerance = resolve_tolerances(runs, tolerances)
     replays, notes = replay_runs(
         runs, jobs=jobs, scheduler=scheduler, progress=progress

@@ -146,6 +146,40 @@ def _zero_of(residual, run) -> float:
     return float(np.clip(np.mean(residual[valid]), -bound, bound))
 
 
+def sensor_zero(fit: "StageFit", run) -> float:
+    """``run``'s sensor zero (N) under the force fit ``fit``: the mean of
+    its force residual, within what a tare leaves."""
+    return _zero_of(run.force - predicted_force(fit, run), run)
+
+
+def choose_wear_force(runs) -> bool:
+    """Set each run's ``force_zero``, the zero the width stage takes off
+    the measured force it wears and spreads by, and say whether it is used.
+
+    The per-run zeros the nominal force map reads (less their common part,
+    the map's theta0) are a tare's errors, or what the map misses from run
+    to run (a force law, a surface), and the force data cannot tell which.
+    The widths are a second witness: the nominal width stage is fitted
+    with the measured force and with the force less those zeros, and the
+    one that predicts the widths better is kept.
+    """
+    force_fit = fit_stage("force", [], runs)
+    zeros = np.array([sensor_zero(force_fit, run) for run in runs])
+    zeros -= float(np.mean(zeros))
+    costs = []
+    for candidate in (np.zeros(len(runs)), zeros):
+        for run, zero in zip(runs, candidate, strict=True):
+            run.force_zero = float(zero)
+        fit = fit_stage("width", [], runs)
+        costs.append(
+            sum(float(np.nansum(residual(fit, run) ** 2)) for run in runs)
+        )
+    corrected = costs[1] < costs[0]
+    for run, zero in zip(runs, zeros, strict=True):
+        run.force_zero = float(zero) if corrected else 0.0
+    return corrected
+
+
 def tare_error(run) -> float:
     """The error (N) a tare over ``gap.WINDOW`` samples of ``run``'s
     measured force noise leaves: the noise's SD (from successive

@@ -64,6 +64,8 @@ class DiagnosisRun:
       pixel_size: the camera's pixel on the paper at the image centre (m),
         from ``camera.yaml``.
       reference_width: the wanted width at each reference sample (m).
+      force_zero: the sensor zero (N) the width stage takes off the
+        measured force (``fitting.choose_wear_force``; 0 until then).
       info: the run's ``run.yaml`` (its station layout, when it has one,
         sets up the replay).
     """
@@ -83,6 +85,7 @@ class DiagnosisRun:
     sections: sections.Sections
     pixel_size: float
     reference_width: np.ndarray = dc.field(default_factory=lambda: np.zeros(0))
+    force_zero: float = 0.0
     info: object = None
 
     @property

@@ -79,6 +79,7 @@ def build_report(runs, replays, stages, heldout, folds, notes) -> dict:
         **stages["force"]["nominal"].full.nominal(),
         **stages["width"]["nominal"].full.nominal(),
     }
+    zeroed = any(run.force_zero != 0.0 for run in runs)
     report = {
         "format": FORMAT,
         "runs": [
@@ -90,12 +91,16 @@ def build_report(runs, replays, stages, heldout, folds, notes) -> dict:
                 "d0": run.tool.d0,
                 "samples": len(run.t),
                 "replayed": replay is not None,
+                "force_zero": run.force_zero,
             }
             for run, replay in zip(runs, replays, strict=True)
         ],
         "heldout": heldout,
         "folds": len(folds),
-        "nominal": nominal,
+        "nominal": {
+            **nominal,
+            "wear_force": "zeroed" if zeroed else "measured",
+        },
         "arm": arm_figures(
             [nominal_scenario(run, **nominal) for run in runs],
             lab_tracking_lag(stages["tracking"]),
