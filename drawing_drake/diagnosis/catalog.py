@@ -199,10 +199,13 @@ def smoothed_force(run) -> np.ndarray:
     """The measured force (N), less the run's ``force_zero``, averaged over
     0.2 s; 0 where not pressing."""
     window = max(1, int(round(0.2 / run.dt)))
-    kernel = np.ones(window) / window
-    force = np.convolve(
-        np.nan_to_num(run.force - run.force_zero), kernel, mode="same"
+    kernel = np.ones(window)
+    valid = np.isfinite(run.force)
+    total = np.convolve(
+        np.where(valid, run.force - run.force_zero, 0.0), kernel, mode="same"
     )
+    count = np.convolve(valid.astype(float), kernel, mode="same")
+    force = total / np.maximum(count, 1.0)
     return np.where(sections.contact_mask(run.measured[:, 2]), force, 0.0)
 
 
@@ -252,9 +255,11 @@ def predict_force(
 
 def wear_increments(run, *, force_exponent=1.0, speed_coefficient=0.0):
     """Depth gained per unit K_d over each sample step (m N): the world's
-    wear law at the measured force and path."""
+    wear law at the measured path and the measured force averaged over
+    0.2 s (a law in a power of the force, on a sensor's noise, would wear
+    by the noise's own mean power: a UR5e's 1.8 N on 2.5 N)."""
     step = np.linalg.norm(np.diff(run.measured[:, :2], axis=0), axis=1)
-    force = np.maximum(run.force[:-1] - run.force_zero, 0.0)
+    force = np.maximum(smoothed_force(run)[:-1], 0.0)
     speed = step / run.dt
     # A negative speed coefficient (wear easing with speed) is allowed in
     # the fit; the law's own range check does not know it.
