@@ -1,29 +1,37 @@
 #!/usr/bin/env python3
-"""The withheld-effect benchmark of ``drawing-drake diagnose``.
+"""The withheld-effect benchmark of ``drawing-drake diagnose``, on two worlds.
 
-Run sets from the simulated world: no effect; each catalogued effect alone
-at two or more realistic magnitudes; two effects together; and an effect
-outside the catalogue (the tip receding as it wears). Each set is eight
-strokes (lines, arcs, S-curves and the paper's L; several directions,
-speeds 15-35 mm/s, forces 1.5-3.5 N, gamma 0 and 50 deg), handed to the
-diagnosis with its effect withheld. Prints the confusion matrix, top-1
-accuracy on single effects, held-out shrink per effect, the false-alarm
-rate on "none", what came back for the uncatalogued effect, and the time
-``diagnose`` takes on 20 runs.
+``--world station``: run sets from our simulated station. No effect; each
+catalogued effect alone at two or more realistic magnitudes; two effects
+together; and an effect outside the catalogue (the tip receding as it
+wears). Each set is eight strokes (lines, arcs, S-curves and the paper's
+L; several directions, speeds 15-35 mm/s, forces 1.5-3.5 N, gamma 0 and
+50 deg). ``--instruments default`` (the default) draws on the default
+world: the UR5e's own wrist sensor, the Brio-like lens and servoJ's arm;
+``--instruments first`` with the quiet sensor of
+``models/scenarios/sensors/ideal.yaml`` and a 4K pinhole camera 22 cm up.
 
-Goals: every single effect named, held-out shrink >= 80 %, "none" never
-blamed on an effect, the uncatalogued effect unexplained, 20 runs in under
-a minute.
+``--world lab``: run sets from ``scripts/labworld``, another lab's world
+that shares no code with drawing_drake (its own arm, force laws, wear,
+renderer and width measurement), six runs each, with the UR5e's sensor
+(``--instruments default``) or a quiet one (``first``).
 
-``--instruments default`` (the default) draws on the default world: the
-UR5e's own wrist sensor, the Brio-like lens and servoJ's arm.
-``--instruments first`` draws with the instruments the project's first
-figures (and the diagnosis's floors) were measured with: the quiet sensor of
-``models/scenarios/sensors/ideal.yaml`` and a 4K pinhole camera 22 cm up
-(the arm stays the default, servoJ's, which the diagnosis replays on).
+Each set is handed to the diagnosis with its effect withheld. Prints, per
+world: each set's overall verdict and per-signal answers, the confusion
+table, how many single effects are named on their own signal with their
+held-out shrink, false alarms on force or width on "none", what came back
+for the uncatalogued effects and the pairs; for the station, the time
+``diagnose`` takes on 20 runs. ``--sensitivity`` sweeps each lab-world
+effect from a quarter to four times its magnitude under the UR5e's
+sensor and prints the smallest still named.
+
+Goals: every single effect named on its signal with held-out shrink >=
+80 %, no false alarms on force or width, the uncatalogued effects
+unexplained, a pair named as both, 20 runs in under a minute.
 
     .venv/bin/python scripts/bench_diagnosis.py [--jobs 2] [--keep DIR]
-        [--instruments default|first]
+        [--world station|lab|both] [--instruments default|first]
+        [--sensitivity] [--only LABELS]
 """
 
 import argparse
