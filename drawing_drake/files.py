@@ -4,6 +4,7 @@ import json
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
 from drawing_drake.errors import InputError
@@ -55,12 +56,23 @@ class AtomicDirectory:
     earlier directory at ``path`` is replaced only if it is empty or an
     earlier result of the same kind that holds nothing its manifest does not
     name; otherwise ``InputError`` is raised before anything is written.
+
+    With ``keep_incomplete``, a block that fails after writing files (a run
+    the robot stopped at iteration 7) leaves them at ``incomplete_path``,
+    as a result of kind "<kind>, incomplete", and the exception gains a
+    note naming it: what a robot drew is never thrown away.
     """
 
-    def __init__(self, path, kind: str):
+    def __init__(self, path, kind: str, *, keep_incomplete: bool = False):
         self.path = Path(path)
         self.kind = kind
+        self.keep_incomplete = keep_incomplete
         self.staging: Path | None = None
+
+    @property
+    def incomplete_path(self) -> Path:
+        """Where a failed block's files are kept: ``<path>.incomplete``."""
+        return self.path.with_name(self.path.name + ".incomplete")
 
     def __enter__(self) -> Path:
         check_replaceable_directory(self.path, self.kind)
@@ -73,6 +85,12 @@ class AtomicDirectory:
 
     def __exit__(self, kind, value, traceback) -> bool:
         if kind is not None:
+            kept = self._keep_incomplete() if self.keep_incomplete else None
+            if kept is not None and isinstance(value, Exception):
+                value.add_note(
+                    f"what was done before this is kept in {kept} (a "
+                    f"{self.kind}, incomplete)."
+                )
             shutil.rmtree(self.staging, ignore_errors=True)
             return False
         try:
@@ -83,6 +101,34 @@ class AtomicDirectory:
             shutil.rmtree(self.staging, ignore_errors=True)
             raise
         return False
+
+    def _keep_incomplete(self) -> Path | None:
+        """Move a failed block's files to ``incomplete_path`` (or, when
+        that holds something else, a dated sibling); None if it wrote
+        none or they cannot be moved."""
+        if all(name.endswith("/") for name in _tree(self.staging)):
+            return None
+        kind = f"{self.kind}, incomplete"
+        target = incomplete_destination(self.incomplete_path, kind)
+        try:
+            write_manifest(self.staging, kind)
+            replace_path(self.staging, target)
+        except OSError:
+            return None
+        return target
+
+
+def incomplete_destination(path: Path, kind: str) -> Path:
+    """Where an incomplete ``kind`` result meant for ``path`` goes:
+    ``path`` when that holds nothing or an earlier one of the kind, else a
+    dated sibling (``path-<date>-<time>-<pid>``), so nothing is replaced
+    that a user put there."""
+    try:
+        check_replaceable_directory(path, kind)
+        return path
+    except InputError:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        return path.with_name(f"{path.name}-{stamp}-{os.getpid()}")
 
 
 def write_manifest(directory: Path, kind: str) -> None:

@@ -24,7 +24,9 @@ Each declaration checks its path at once, before the work:
 When the block ends without an exception every staged output is moved into
 place, each earlier result removed only once its replacement stands; if a
 move fails the ones already made are undone. On an exception, Ctrl-C
-included, the staging directories are removed and nothing else is touched.
+included, the staging directories are removed and nothing else is touched,
+except that an incomplete result its writer kept (``<out>.incomplete``,
+``files.AtomicDirectory``'s ``keep_incomplete``) is moved beside the output.
 """
 
 import dataclasses as dc
@@ -35,7 +37,12 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from drawing_drake.errors import InputError
-from drawing_drake.files import check_replaceable_directory, result_kind
+from drawing_drake.files import (
+    check_replaceable_directory,
+    incomplete_destination,
+    replace_path,
+    result_kind,
+)
 
 STAGING_PREFIX = ".drawing-drake-staging."
 
@@ -150,6 +157,8 @@ class Outputs:
         try:
             if kind is None:
                 self._commit()
+            else:
+                self._rescue_incomplete(value)
         finally:
             for staging in self._staging.values():
                 shutil.rmtree(staging, ignore_errors=True)
@@ -217,6 +226,28 @@ class Outputs:
         staged.parent.mkdir()
         self._outputs.append(_Output(path, staged, option))
         return staged
+
+    def _rescue_incomplete(self, error) -> None:
+        """Move what a failed writer kept beside a staged output
+        (``AtomicDirectory(keep_incomplete=True)``'s ``<out>.incomplete``)
+        to beside the output itself, and name the new place in
+        ``error``'s notes."""
+        for output in self._outputs:
+            prefix = output.staged.name + ".incomplete"
+            for kept in sorted(output.staged.parent.glob(prefix + "*")):
+                kind = result_kind(kept) or "result, incomplete"
+                wanted = output.target.with_name(kept.name)
+                target = incomplete_destination(wanted, kind)
+                try:
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    replace_path(kept, target)
+                except OSError:
+                    continue
+                notes = getattr(error, "__notes__", None)
+                if notes is not None:
+                    notes[:] = [
+                        n.replace(str(kept), str(target)) for n in notes
+                    ]
 
     def _commit(self) -> None:
         done = []  # (target, retired copy or None)

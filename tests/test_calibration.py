@@ -6,7 +6,9 @@ from pydrake.common.yaml import yaml_load
 
 from drawing_drake.cli import main
 from drawing_drake.errors import InputError
+from drawing_drake.files import result_kind
 from drawing_drake.learning.calibration import calibrate_force, calibrate_wear
+from drawing_drake.runlog import read_run
 from drawing_drake.scenario import LoadScenario
 from tests.helpers import FAST, GAMMA50, IDEAL_SENSOR
 
@@ -77,6 +79,10 @@ def test_a_sensor_that_reads_nothing_is_named(tmp_path):
     with pytest.raises(InputError, match=r"on average over \d+ samples, not"):
         calibrate_force(scenario, out, places=[(0.1, 0.075)])
     assert not out.exists()
+    # The sweep's log is kept, to see why.
+    kept = tmp_path / "force.incomplete"
+    assert result_kind(kept) == "force calibration, incomplete"
+    assert read_run(kept / "runs" / "place_0").info.notes == "force sweep"
 
 
 def test_surface_calibration_recovers_a_tilt(tmp_path):
@@ -156,6 +162,9 @@ def test_wear_calibration_refuses_strokes_that_never_press(tmp_path):
     ):
         calibrate_wear(scenario, out, strokes=[(1.5, (0.06, 0.05))])
     assert not out.exists()
+    kept = tmp_path / "wear.incomplete"
+    assert result_kind(kept) == "wear calibration, incomplete"
+    assert len(read_run(kept / "runs" / "stroke_0").measured["force"]) > 100
 
 
 def test_force_calibration_under_the_ur5e_sensor_needs_more_sweeps(tmp_path):

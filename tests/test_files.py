@@ -96,3 +96,48 @@ def test_an_empty_directory_is_replaced(tmp_path):
     with AtomicDirectory(target, "test") as staging:
         atomic_write_text(staging / "a.csv", "t\n")
     assert names(target) == [MANIFEST, "a.csv"]
+
+
+def test_a_failed_block_keeps_its_files_when_asked(tmp_path):
+    target = tmp_path / "experiment"
+    kept = tmp_path / "experiment.incomplete"
+    with pytest.raises(RuntimeError) as failure:
+        with AtomicDirectory(target, "test", keep_incomplete=True) as staging:
+            atomic_write_text(staging / "runs" / "iteration_01.csv", "t\n")
+            raise RuntimeError("the robot stopped iteration 2")
+    assert not target.exists()
+    assert names(kept) == [MANIFEST, "runs"]
+    assert result_kind(kept) == "test, incomplete"
+    assert str(kept) in " ".join(failure.value.__notes__)
+
+    # A second failure replaces an earlier incomplete result of its kind.
+    with pytest.raises(RuntimeError):
+        with AtomicDirectory(target, "test", keep_incomplete=True) as staging:
+            atomic_write_text(staging / "second.csv", "t\n")
+            raise RuntimeError("again")
+    assert names(kept) == [MANIFEST, "second.csv"]
+
+    # A block that wrote no file keeps nothing, and says nothing of it.
+    with pytest.raises(RuntimeError) as failure:
+        with AtomicDirectory(target, "test", keep_incomplete=True) as staging:
+            (staging / "runs").mkdir()
+            raise RuntimeError("before any run")
+    assert not hasattr(failure.value, "__notes__")
+    assert names(tmp_path) == ["experiment.incomplete"]
+
+
+def test_kept_files_never_replace_what_a_user_put_there(tmp_path):
+    target = tmp_path / "experiment"
+    kept = tmp_path / "experiment.incomplete"
+    kept.mkdir()
+    atomic_write_text(kept / "notes.txt", "mine")
+    with pytest.raises(RuntimeError) as failure:
+        with AtomicDirectory(target, "test", keep_incomplete=True) as staging:
+            atomic_write_text(staging / "run.csv", "t\n")
+            raise RuntimeError("stopped")
+    assert (kept / "notes.txt").read_text() == "mine"
+    (dated,) = [
+        p for p in tmp_path.iterdir() if p.name.startswith(kept.name + "-")
+    ]
+    assert names(dated) == [MANIFEST, "run.csv"]
+    assert str(dated) in failure.value.__notes__[0]

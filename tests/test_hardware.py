@@ -363,8 +363,12 @@ def test_the_paper_experiment_runs_one_gamma_on_the_hardware_scenario(
         "driver: !Ur5eRtdeDriver {robot_ip: 127.0.0.1, camera_settle: 3.0, "
         f"camera_device: '{camera}', camera_lens: '{lens_file}'}}"
     )
+    # The emulated station's arm lags servoJ's 0.1 s, cancelled as a lab
+    # that measured it would (docs/hardware.md): uncancelled, the corner's
+    # tracking error pressed 6 N on a loaded machine.
+    motion = HARDWARE_MOTION[:-1] + ", command_feedforward: 0.1}"
     command = ["experiment", "paper", "--scenario", HARDWARE]
-    command += ["--scenario-text", HARDWARE_MOTION + "\n" + driver]
+    command += ["--scenario-text", motion + "\n" + driver]
     with pytest.raises(InputError, match="one pencil holder at a time"):
         from drawing_drake.experiments.paper import run_paper_experiment
 

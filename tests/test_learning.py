@@ -11,6 +11,7 @@ from drawing_drake.learning.iterate import learn_iteratively
 from drawing_drake.planning.nominal import nominal_plan
 from drawing_drake.planning.surface_map import SurfaceMap
 from drawing_drake.run import draw_stroke
+from drawing_drake.runlog import read_run
 from drawing_drake.scenario import LoadScenario
 from drawing_drake.stroke import line_stroke, paper_stroke
 from tests.helpers import FAST, GAMMA0, GAMMA50, IDEAL_SENSOR, press_sweep
@@ -119,6 +120,40 @@ def test_paper_experiment_writes_its_results(tmp_path):
     assert lines[0] == "protocol,gamma_deg,iteration,V,mae_mm"
     assert len(lines) == 5 and lines[1].startswith("improved,")
     assert "better at every iteration" in (out / "summary.md").read_text()
+
+
+@pytest.mark.slow
+def test_a_stopped_experiment_keeps_what_the_robot_drew(
+    tmp_path, monkeypatch, capsys
+):
+    # The robot stops iteration 2 (as a force limit would on a real arm):
+    # iteration 1 and the stopped stroke's own log are kept, and the error
+    # names where.
+    from drawing_drake.cli import main
+    from drawing_drake.learning import iterate
+    from drawing_drake.run import RunStopped
+
+    def stopping(scenario, plan, reference, iteration):
+        run = draw_stroke(scenario, plan, reference, iteration=iteration)
+        if iteration == 2:
+            raise RunStopped("the robot stopped the run: force limit.", run)
+        return run
+
+    monkeypatch.setattr(iterate, "draw_stroke", stopping)
+    out = tmp_path / "paper"
+    command = ["experiment", "paper", "--gamma", "50", "--iterations", "3"]
+    code = main(command + ["--scenario-text", FAST, "--out", str(out)])
+    error = capsys.readouterr().err
+    kept = tmp_path / "paper.incomplete"
+    assert code == 3
+    assert "force limit" in error and f"kept in {kept}" in error
+    assert not out.exists()
+    runs = kept / "runs" / "gamma50"
+    assert sorted(p.name for p in runs.iterdir()) == [
+        "iteration_01",
+        "iteration_02",
+    ]
+    assert read_run(runs / "iteration_02").info.iteration == 2
 
 
 @pytest.mark.slow

@@ -93,7 +93,10 @@ def main(argv=None) -> int:
         logging.basicConfig(level=level, format="%(name)s: %(message)s")
         return args.func(args)
     except InputError as error:
-        return _error(str(error), EXIT_INPUT)
+        notes = getattr(error, "__notes__", [])
+        # RunStopped (the robot stopped a run) exits 3.
+        code = getattr(error, "exit_code", EXIT_INPUT)
+        return _error(" ".join([str(error), *notes]), code)
     except KeyboardInterrupt:
         return _error("interrupted (Ctrl-C).", EXIT_INTERRUPTED)
     except ModuleNotFoundError as error:

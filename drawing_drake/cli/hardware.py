@@ -50,7 +50,7 @@ def add_parser(commands) -> None:
 def run(args) -> int:
     from drawing_drake.hardware.safety import driver_of
     from drawing_drake.planning.plan import read_plan
-    from drawing_drake.run import draw_stroke
+    from drawing_drake.run import RunStopped, draw_stroke
     from drawing_drake.runlog import (
         RUN_KIND,
         read_camera_calibration,
@@ -120,5 +120,5 @@ def run(args) -> int:
             "stopped" + (" and the log kept" if run.log else ""),
             file=sys.stderr,
         )
-        return 3
+        return RunStopped.exit_code
     return 0

@@ -10,7 +10,9 @@ iteration, V, mae_mm), ``parameters.csv``, the comparison plot
 ``comparison.png``, the strokes at iterations 1, 2, 5 and 10
 (``strokes_gamma0.png``, ...; ``strokes_<protocol>_gamma0.png`` with
 several protocols), each iteration's run log under ``runs/gamma0/``, ...
-(``runs/<protocol>/gamma0/`` with several), and ``summary.md``.
+(``runs/<protocol>/gamma0/`` with several), and ``summary.md``. An
+experiment that fails part-way (the robot stopped a run) keeps its finished
+iterations, and the stopped run's log, in ``<out>.incomplete``.
 """
 
 import math
@@ -113,7 +115,9 @@ def run_paper_experiment(
         )
         if not isinstance(first.driver, Ur5eRtdeDriver):
             calibrate_camera(first)
-    with AtomicDirectory(out_dir, "paper experiment") as staging:
+    with AtomicDirectory(
+        out_dir, "paper experiment", keep_incomplete=True
+    ) as staging:
         cases = [(p, g, f) for p in chosen for g, f in configurations]
         work = [
             (

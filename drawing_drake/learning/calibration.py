@@ -11,6 +11,7 @@ its run logs and its plot. The runs are independent and go through the one
 runner (``jobs``, ``scheduler``).
 """
 
+import contextlib
 import math
 
 import numpy as np
@@ -46,6 +47,16 @@ STUDY_FRACTIONS = (1 / 8, 1 / 4, 1 / 2, 1)
 TARGET_INTERVAL = 0.02
 
 
+@contextlib.contextmanager
+def _result_with_runs(out_dir, kind: str, runs, name: str):
+    """A calibration's result directory with its run logs (runs/<name>_k)
+    written first: a fit that fails keeps them in <out_dir>.incomplete."""
+    with AtomicDirectory(out_dir, kind, keep_incomplete=True) as staging:
+        for k, run in enumerate(runs):
+            write_run(run.log, staging / f"runs/{name}_{k}")
+        yield staging
+
+
 def sweep_plan(place, depths=(0.2e-3, 1.2e-3), seconds=3.0, dt=0.008, cycles=1):
     """A plan holding ``place`` and sweeping the penetration sinusoidally
     between ``depths`` (m below the nominal surface), ``cycles`` times,
@@ -77,38 +88,41 @@ def calibrate_force(
 
     Raises:
       InputError: when the sensor reads no contact, or the data cannot
-        determine the fit; nothing is written then.
+        determine the fit; the sweeps' run logs are kept in
+        ``<out_dir>.incomplete`` then.
     """
     depth_all, force_all = [], []
     plans = [sweep_plan(place, cycles=cycles) for place in places]
     runs = draw_all(scenario, plans, notes="force sweep", **parallel)
-    for run in runs:
-        measured = run.log.measured
-        depth_all.append(run_penetration(measured, scenario.surface_map))
-        force_all.append(np.asarray(measured["force"], float))
-    depth = np.concatenate(depth_all)
-    force = np.concatenate(force_all)
-    mean, least = mean_press(force)
-    if mean < least:
-        raise InputError(
-            f"force calibration: the wrist sensor read {mean:.3f} N on "
-            f"average over {len(force)} samples, not over {least:.3f} N "
-            f"(at most {np.max(force):.3f} N): is it streaming, and does "
-            "the tip reach the paper (surface map, TCP)?"
-        )
-    fit = fit_force(depth, force, contact=depth > 0)
-    theta, theta0 = (float(v) for v in fit.values)
-    study = interval_study(depth_all, force_all, plans[0][0].dt)
-    result = {
-        "theta": theta,
-        "theta0": theta0,
-        "theta_ci95": float(fit.intervals[0]),
-        "theta0_ci95": float(fit.intervals[1]),
-        "residual_std": fit.residual_std,
-        "samples": fit.samples,
-        "interval_study": study,
-    }
-    with AtomicDirectory(out_dir, "force calibration") as staging:
+    with _result_with_runs(
+        out_dir, "force calibration", runs, "place"
+    ) as staging:
+        for run in runs:
+            measured = run.log.measured
+            depth_all.append(run_penetration(measured, scenario.surface_map))
+            force_all.append(np.asarray(measured["force"], float))
+        depth = np.concatenate(depth_all)
+        force = np.concatenate(force_all)
+        mean, least = mean_press(force)
+        if mean < least:
+            raise InputError(
+                f"force calibration: the wrist sensor read {mean:.3f} N on "
+                f"average over {len(force)} samples, not over {least:.3f} N "
+                f"(at most {np.max(force):.3f} N): is it streaming, and does "
+                "the tip reach the paper (surface map, TCP)?"
+            )
+        fit = fit_force(depth, force, contact=depth > 0)
+        theta, theta0 = (float(v) for v in fit.values)
+        study = interval_study(depth_all, force_all, plans[0][0].dt)
+        result = {
+            "theta": theta,
+            "theta0": theta0,
+            "theta_ci95": float(fit.intervals[0]),
+            "theta0_ci95": float(fit.intervals[1]),
+            "residual_std": fit.residual_std,
+            "samples": fit.samples,
+            "interval_study": study,
+        }
         atomic_write_text(
             staging / "force.yaml",
             "# The force map fitted by the sweeps; include in a scenario.\n"
@@ -120,8 +134,6 @@ def calibrate_force(
             for d, f in zip(depth, force, strict=True)
         ]
         atomic_write_text(staging / "force.csv", "\n".join(rows) + "\n")
-        for k, run in enumerate(runs):
-            write_run(run.log, staging / f"runs/place_{k}")
         _plot(staging / "force.png", depth, force, theta, theta0)
         plot_interval_study(staging / "force_interval.png", study)
     return result
@@ -326,22 +338,25 @@ def calibrate_surface(
         )
     plans = [touch_off_plan(place) for place in places]
     runs = draw_all(scenario, plans, notes="touch-off", **parallel)
-    points = np.array(
-        [
-            (x, y, contact_height(run.log.measured))
-            for (x, y), run in zip(places, runs, strict=True)
-        ]
-    )
-    origin = [float(np.mean(xs)), float(np.mean(ys))]
-    dx, dy = points[:, 0] - origin[0], points[:, 1] - origin[1]
-    A = np.column_stack([np.ones(len(dx)), dy, dy**2, dx, dx * dy, dx**2])
-    c, *_ = np.linalg.lstsq(A, points[:, 2], rcond=None)
-    c = [float(v) for v in c]
-    surface = SurfaceMap(
-        coefficients=[[c[0], c[1], c[2]], [c[3], c[4]], [c[5]]], origin=origin
-    )
-    residual = points[:, 2] - surface.height(points[:, 0], points[:, 1])
-    with AtomicDirectory(out_dir, "surface calibration") as staging:
+    with _result_with_runs(
+        out_dir, "surface calibration", runs, "point"
+    ) as staging:
+        points = np.array(
+            [
+                (x, y, contact_height(run.log.measured))
+                for (x, y), run in zip(places, runs, strict=True)
+            ]
+        )
+        origin = [float(np.mean(xs)), float(np.mean(ys))]
+        dx, dy = points[:, 0] - origin[0], points[:, 1] - origin[1]
+        A = np.column_stack([np.ones(len(dx)), dy, dy**2, dx, dx * dy, dx**2])
+        c, *_ = np.linalg.lstsq(A, points[:, 2], rcond=None)
+        c = [float(v) for v in c]
+        surface = SurfaceMap(
+            coefficients=[[c[0], c[1], c[2]], [c[3], c[4]], [c[5]]],
+            origin=origin,
+        )
+        residual = points[:, 2] - surface.height(points[:, 0], points[:, 1])
         atomic_write_text(
             staging / "surface.yaml",
             "# The surface map fitted to the touch-offs; include in a "
@@ -363,8 +378,6 @@ def calibrate_surface(
             for p, r in zip(points, residual, strict=True)
         ]
         atomic_write_text(staging / "points.csv", "\n".join(rows) + "\n")
-        for k, run in enumerate(runs):
-            write_run(run.log, staging / f"runs/point_{k}")
         _plot_surface(staging / "surface.png", points, surface)
     return surface
 
@@ -427,57 +440,60 @@ def calibrate_wear(
 
     Raises:
       InputError: when the strokes left too few measured widths, or none
-        pressed; nothing is written then.
+        pressed; the strokes' run logs are kept in
+        ``<out_dir>.incomplete`` then.
     """
     width_model = scenario.planner.width_model
     runs = draw_all(
         scenario, wear_strokes(scenario, strokes), notes="wear", **parallel
     )
-    pairs = []
-    for run in runs:
-        measured, reference = run.log.measured, run.log.reference
-        force = np.asarray(measured["force"], float)
-        mean, least = mean_press(force)
-        if mean < least:
+    with _result_with_runs(
+        out_dir, "wear calibration", runs, "stroke"
+    ) as staging:
+        pairs = []
+        for run in runs:
+            measured, reference = run.log.measured, run.log.reference
+            force = np.asarray(measured["force"], float)
+            mean, least = mean_press(force)
+            if mean < least:
+                raise InputError(
+                    f"wear calibration: the wrist sensor read {mean:.3f} N on "
+                    f"average (at most {np.max(force):.3f} N), not over "
+                    f"{least:.3f} N, along a stroke planned for "
+                    f"{run.log.plan.force[0]:.2f} N; is it streaming, and does "
+                    "the tip reach the paper?"
+                )
+            widths = np.array(run.log.widths["width"], dtype=float)
+            span = 1.5 * 2 * float(np.max(reference.width))
+            widths[excluded_near_features(reference, span)] = np.nan
+            pairs.append((measured, widths))
+        fit = fit_wear(pairs, scenario.tool, width_model, fit_d0=fit_d0)
+        K_d = float(fit.values[0])
+        second = "d0" if fit_d0 else "width_offset"
+        result = {
+            "K_d": K_d,
+            "K_d_ci95": float(fit.intervals[0]),
+            second: float(fit.values[1]),
+            f"{second}_ci95": float(fit.intervals[1]),
+            "width_model": width_model,
+            "residual_std": fit.residual_std,
+            "samples": fit.samples,
+        }
+        if K_d <= 0:
             raise InputError(
-                f"wear calibration: the wrist sensor read {mean:.3f} N on "
-                f"average (at most {np.max(force):.3f} N), not over "
-                f"{least:.3f} N, along a stroke planned for "
-                f"{run.log.plan.force[0]:.2f} N; is it streaming, and does "
-                "the tip reach the paper?"
+                f"wear calibration: the fit gave K_d = {K_d:.3g} +- "
+                f"{fit.intervals[0]:.2g} 1/N (<= 0): the widths did not grow "
+                "along the strokes; press harder or draw longer strokes."
             )
-        widths = np.array(run.log.widths["width"], dtype=float)
-        span = 1.5 * 2 * float(np.max(reference.width))
-        widths[excluded_near_features(reference, span)] = np.nan
-        pairs.append((measured, widths))
-    fit = fit_wear(pairs, scenario.tool, width_model, fit_d0=fit_d0)
-    K_d = float(fit.values[0])
-    second = "d0" if fit_d0 else "width_offset"
-    result = {
-        "K_d": K_d,
-        "K_d_ci95": float(fit.intervals[0]),
-        second: float(fit.values[1]),
-        f"{second}_ci95": float(fit.intervals[1]),
-        "width_model": width_model,
-        "residual_std": fit.residual_std,
-        "samples": fit.samples,
-    }
-    if K_d <= 0:
-        raise InputError(
-            f"wear calibration: the fit gave K_d = {K_d:.3g} +- "
-            f"{fit.intervals[0]:.2g} 1/N (<= 0): the widths did not grow "
-            "along the strokes; press harder or draw longer strokes."
-        )
-    included = {"planning_model": {"K_d": K_d}}
-    if fit_d0:
-        included["tool"] = {"d0": float(fit.values[1])}
-    predicted = []
-    for measured, widths in pairs:
-        a, b, c = wear_design(measured, widths, scenario.tool, width_model)
-        scale = float(fit.values[1]) / scenario.tool.d0 if fit_d0 else 1.0
-        offset = 0.0 if fit_d0 else float(fit.values[1])
-        predicted.append((c, a * scale + b * K_d + offset))
-    with AtomicDirectory(out_dir, "wear calibration") as staging:
+        included = {"planning_model": {"K_d": K_d}}
+        if fit_d0:
+            included["tool"] = {"d0": float(fit.values[1])}
+        predicted = []
+        for measured, widths in pairs:
+            a, b, c = wear_design(measured, widths, scenario.tool, width_model)
+            scale = float(fit.values[1]) / scenario.tool.d0 if fit_d0 else 1.0
+            offset = 0.0 if fit_d0 else float(fit.values[1])
+            predicted.append((c, a * scale + b * K_d + offset))
         atomic_write_text(
             staging / "wear.yaml",
             "# The wear fitted to the strokes; include in a scenario.\n"
@@ -490,8 +506,6 @@ def calibrate_wear(
             for m, p in zip(c, w, strict=True)
         ]
         atomic_write_text(staging / "widths.csv", "\n".join(rows) + "\n")
-        for k, run in enumerate(runs):
-            write_run(run.log, staging / f"runs/stroke_{k}")
         _plot_wear(staging / "wear.png", predicted, strokes, K_d)
     return result
 

@@ -42,7 +42,7 @@ from drawing_drake.measurement.raster import (
     excluded_near_features,
 )
 from drawing_drake.planning.ocp import plan_stroke
-from drawing_drake.run import Run, carry_wear, draw_stroke
+from drawing_drake.run import Run, RunStopped, carry_wear, draw_stroke
 from drawing_drake.runlog import write_run
 from drawing_drake.scenario import Scenario
 from drawing_drake.stroke import ReferenceStroke
@@ -157,7 +157,13 @@ def learn_iteratively(
             this = carry_wear(this, carried)
         else:
             _sharpen_world(this, sharpened_depth)
-        run = draw_stroke(this, plan, reference, iteration=j)
+        try:
+            run = draw_stroke(this, plan, reference, iteration=j)
+        except RunStopped as stop:
+            # What the robot drew before it stopped is the user's data.
+            if out_dir is not None and stop.run.log is not None:
+                write_run(stop.run.log, f"{out_dir}/iteration_{j:02d}")
+            raise
         if out_dir is not None:
             write_run(run.log, f"{out_dir}/iteration_{j:02d}")
         metric = error_metric(run.log.widths["width"], reference.width)

@@ -53,6 +53,9 @@ class RunStopped(InputError):
     """The robot stopped a run that its caller needed whole; ``run`` holds
     what was logged."""
 
+    #: The command line's exit code for it.
+    exit_code = 3
+
     def __init__(self, message: str, run: Run):
         super().__init__(message)
         self.run = run
