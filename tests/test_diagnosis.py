@@ -118,7 +118,17 @@ def test_force_nonlinearity_fit_recovers_its_law(law, key, value, tolerance):
     "name, kwargs, tolerance",
     [
         ("tip_offset", {"offset": 0.1e-3}, {"offset": 3e-6}),
-        ("camera_bias", {"width_bias": 30e-6}, {"width_bias": 2e-6}),
+        (
+            "camera_bias",
+            {"width_bias": 30e-6},
+            {"width_bias": 2e-6, "width_scale": 2e-3},
+        ),
+        # Blur and a threshold change narrow lines more than wide ones.
+        (
+            "camera_bias",
+            {"width_bias": -40e-6, "width_scale": 0.05},
+            {"width_bias": 3e-6, "width_scale": 3e-3},
+        ),
         ("graphite_spread", {"per_newton": 30e-6}, {"per_newton": 3e-6}),
         ("wear_law", {"force_exponent": 1.5}, {"force_exponent": 0.1}),
     ],
@@ -128,7 +138,7 @@ def test_width_effect_fits_recover_their_parameters(name, kwargs, tolerance):
     fit = fitting.fit_stage("width", [name], runs)
     params = fit.effect_params(catalog.BY_NAME[name])
     for key, allowed in tolerance.items():
-        assert params[key] == pytest.approx(kwargs[key], abs=allowed)
+        assert params[key] == pytest.approx(kwargs.get(key, 0.0), abs=allowed)
     assert fit.values["K_d"] == pytest.approx(1.0e-3, rel=0.1)
 
 

@@ -95,11 +95,13 @@ def effect_sentence(effect: dict, arm: dict | None = None) -> str:
             "fit it (`drawing-drake calibrate wear --fit-d0`)."
         )
     if name == "camera_bias":
-        wider = "wide" if p["width_bias"] > 0 else "narrow"
         return (
-            f"The camera reads every line {_um(abs(p['width_bias']))} too "
-            f"{wider}, wherever it is drawn. Check focus, exposure and the "
-            "threshold, and recalibrate the camera on the marker sheet."
+            f"The camera reads a 1 mm line {_signed_um(_camera_error(p))} "
+            f"and a 0.5 mm one {_signed_um(_camera_error(p, 0.5e-3))}, "
+            f"wherever they are drawn (it reads w as {1 + p['width_scale']:.3f}"
+            f" w {_signed_um(p['width_bias'], spaced=True)}). "
+            "Check focus, exposure and the threshold, and recalibrate the "
+            "camera on the marker sheet."
         )
     if name == "graphite_spread":
         return (
@@ -108,6 +110,16 @@ def effect_sentence(effect: dict, arm: dict | None = None) -> str:
             "Model the width as growing with force, or press lighter."
         )
     return f"{name}: {p}"
+
+
+def _camera_error(p, width=1e-3) -> float:
+    """What a ``camera_bias`` fit adds to a ``width`` (m) line."""
+    return p["width_scale"] * width + p["width_bias"]
+
+
+def _signed_um(value: float, spaced=False) -> str:
+    sign = ("+" if value >= 0 else "-") + (" " if spaced else "")
+    return f"{sign}{abs(value) * 1e6:.0f} um"
 
 
 def _signed_ms(seconds: float) -> str:

@@ -133,11 +133,11 @@ CATALOG = (
     Effect(
         "camera_bias",
         "width",
-        ("width_bias",),
-        (0.0,),
-        (-0.5e-3,),
-        (0.5e-3,),
-        (1e-5,),
+        ("width_bias", "width_scale"),
+        (0.0, 0.0),
+        (-0.5e-3, -0.3),
+        (0.5e-3, 0.3),
+        (1e-5, 1e-2),
     ),
     Effect(
         "graphite_spread",
@@ -278,6 +278,7 @@ def predict_width(
     force_exponent=1.0,
     speed_coefficient=0.0,
     width_bias=0.0,
+    width_scale=0.0,
     per_newton=0.0,
     law="section",
 ) -> np.ndarray:
@@ -287,7 +288,9 @@ def predict_width(
     axes grown by ``per_newton`` F; its extent in the camera's
     cross-sections as the measured tip swept it (``law`` "section", the
     world's: ``diagnosis.sections``), across the path at psi ("swept"), or
-    by the paper's max() law ("paper"); plus the camera's ``width_bias``.
+    by the paper's max() law ("paper"); as the camera reads it: scaled by
+    1 + ``width_scale`` (a pixel-size error, or blur and threshold that
+    widen narrow lines more) plus ``width_bias``.
     """
     d = (
         run.tool.d0
@@ -307,13 +310,14 @@ def predict_width(
         per_section = sections.section_widths(
             run.sections, alpha, beta, sections.contact_mask(run.measured[:, 2])
         )
-        return run.sections.on_samples(per_section) + width_bias
-    psi = tool.fold_psi(run.psi) if run.tool.gamma != 0 else 0.0 * run.psi
-    if law == "paper":
-        width = tool.deposition_width(alpha, beta, psi)
+        width = run.sections.on_samples(per_section)
     else:
-        width = tool.swept_width(alpha, beta, psi)
-    return width + width_bias
+        psi = tool.fold_psi(run.psi) if run.tool.gamma != 0 else 0.0 * run.psi
+        if law == "paper":
+            width = tool.deposition_width(alpha, beta, psi)
+        else:
+            width = tool.swept_width(alpha, beta, psi)
+    return width * (1.0 + width_scale) + width_bias
 
 
 def effect_world_params(effect: Effect, values, variant, nominal) -> dict:

@@ -118,6 +118,7 @@ def residual(fit: StageFit, run, replay=None) -> np.ndarray:
         force_exponent=get("wear_law", "force_exponent", 1.0),
         speed_coefficient=get("wear_law", "speed_coefficient", 0.0),
         width_bias=get("camera_bias", "width_bias", 0.0),
+        width_scale=get("camera_bias", "width_scale", 0.0),
         per_newton=get("graphite_spread", "per_newton", 0.0),
     )
     return run.width - predicted
