@@ -656,10 +656,78 @@ def test_the_widths_decide_whether_a_runs_zero_is_a_tare_error(tared_badly):
         if tared_badly:
             run.force = run.force + offset
         run.force = run.force + rng.standard_normal(len(run.t))
-    assert fitting.choose_wear_force(runs) is tared_badly
+    chosen = fitting.choose_wear_force(runs)
+    assert chosen == ("zeroed" if tared_badly else "measured")
+    assert all(run.wear_force is None for run in runs)
     zeros = np.array([run.force_zero for run in runs])
     if tared_badly:
         # The zeros are the tare errors, less their mean (theta0's part).
         assert zeros == pytest.approx(offsets - offsets.mean(), abs=0.15)
     else:
         assert np.all(zeros == 0.0)
+
+
+def _tared_runs(seed, forces=(1.5, 2.0, 2.5, 3.0, 3.5, 4.0)):
+    """Runs pressing at ``forces`` under a UR5e-like sensor: 1.75 N of
+    noise, and each run's own tare error of about 0.35 N (the SD a 0.2 s
+    tare leaves)."""
+    rng = np.random.default_rng(seed)
+    runs = []
+    for k, force in enumerate(forces):
+        run = _synthetic_run(k, gamma=math.radians(50), force=force)
+        true = catalog.predict_force(run, -2000.0, 0.0)
+        run.force = true + 0.35 * rng.standard_normal()
+        run.force = run.force + 1.75 * rng.standard_normal(len(run.t))
+        runs.append((run, true))
+    return runs
+
+
+def test_the_force_map_is_not_traded_for_the_runs_zeros():
+    # Each run's zero is a tare's error, with the tare's SD as its prior:
+    # free within 3 SD, zeros of about 1 N let a map of any slope fit.
+    thetas = []
+    for seed in range(4):
+        runs = [run for run, _ in _tared_runs(seed)]
+        fit = fitting.fit_stage("force", [], runs)
+        thetas.append(fit.values["theta"])
+        zeros = [fitting.sensor_zero(fit, run) for run in runs]
+        assert np.std(zeros) < 0.6
+    assert np.mean(thetas) == pytest.approx(-2000.0, rel=0.1)
+    assert np.std(thetas) < 300.0
+
+
+def test_the_tip_wears_by_the_modelled_force_when_the_force_map_holds():
+    # Widths worn as F^1.5 by the true force; the sensor reads it with
+    # noise and a tare error per run. Worn by the force map's prediction
+    # at the measured tip, the width stage recovers the exponent; worn by
+    # the measured force it is biased by the tare errors.
+    pairs = _tared_runs(8)
+    runs = []
+    for run, true in pairs:
+        run.force_zero, run.wear_force = 0.0, catalog.in_contact(run, true)
+        run.width = catalog.predict_width(run, 1.0e-3, force_exponent=1.5)
+        run.width = run.width + 2e-6 * np.random.default_rng(3).standard_normal(
+            len(run.t)
+        )
+        run.wear_force = None
+        runs.append(run)
+    measured = fitting.fit_stage("width", ["wear_law"], runs)
+    assert abs(measured.values["wear_law.force_exponent"] - 1.5) > 0.4
+    force_fit = fitting.fit_stage("force", [], runs)
+    stage = {
+        "status": "within_noise",
+        "final": type("CV", (), {"full": force_fit})(),
+    }
+    assert fitting.choose_wear_force(runs, stage) == "modelled"
+    for run in runs:
+        expected = catalog.in_contact(
+            run, np.maximum(fitting.predicted_force(force_fit, run), 0.0)
+        )
+        np.testing.assert_allclose(run.wear_force, expected)
+    modelled = fitting.fit_stage("width", ["wear_law"], runs)
+    exponent = modelled.values["wear_law.force_exponent"]
+    assert exponent == pytest.approx(1.5, abs=0.15)
+    # An unexplained force stage: the measured force, not the map's.
+    stage["status"] = "unexplained"
+    assert fitting.choose_wear_force(runs, stage) in ("measured", "zeroed")
+    assert all(run.wear_force is None for run in runs)

@@ -205,8 +205,21 @@ def smoothed_force(run) -> np.ndarray:
         np.where(valid, run.force - run.force_zero, 0.0), kernel, mode="same"
     )
     count = np.convolve(valid.astype(float), kernel, mode="same")
-    force = total / np.maximum(count, 1.0)
+    return in_contact(run, total / np.maximum(count, 1.0))
+
+
+def in_contact(run, force) -> np.ndarray:
+    """``force`` (N) where ``run``'s tip presses, 0 elsewhere."""
     return np.where(sections.contact_mask(run.measured[:, 2]), force, 0.0)
+
+
+def width_force(run) -> np.ndarray:
+    """The force (N) the width stage wears and spreads the tip by: the
+    run's ``wear_force`` (``fitting.choose_wear_force``), else
+    ``smoothed_force``."""
+    if run.wear_force is not None:
+        return run.wear_force
+    return smoothed_force(run)
 
 
 def surface_of(
@@ -255,11 +268,11 @@ def predict_force(
 
 def wear_increments(run, *, force_exponent=1.0, speed_coefficient=0.0):
     """Depth gained per unit K_d over each sample step (m N): the world's
-    wear law at the measured path and the measured force averaged over
-    0.2 s (a law in a power of the force, on a sensor's noise, would wear
-    by the noise's own mean power: a UR5e's 1.8 N on 2.5 N)."""
+    wear law at the measured path and ``width_force`` (a law in a power of
+    the raw force, on a sensor's noise, would wear by the noise's own mean
+    power: a UR5e's 1.8 N on 2.5 N)."""
     step = np.linalg.norm(np.diff(run.measured[:, :2], axis=0), axis=1)
-    force = np.maximum(smoothed_force(run)[:-1], 0.0)
+    force = np.maximum(width_force(run)[:-1], 0.0)
     speed = step / run.dt
     # A negative speed coefficient (wear easing with speed) is allowed in
     # the fit; the law's own range check does not know it.
@@ -304,7 +317,7 @@ def predict_width(
     )
     d = np.maximum(d, 1e-6)
     alpha, beta = tool.ellipse_axes(d, run.tool.m, run.tool.gamma)
-    grow = per_newton * np.maximum(smoothed_force(run), 0.0)
+    grow = per_newton * np.maximum(width_force(run), 0.0)
     alpha, beta = alpha + grow, beta + grow
     if law == "section":
         per_section = sections.section_widths(

@@ -87,18 +87,20 @@ def diagnose(
         heldout = default_heldout(len(directories))
     names = check_effect_names(effects)
     runs = load_runs(directories, heldout=heldout)
-    fitting.choose_wear_force(runs)
     tolerance = resolve_tolerances(runs, tolerances)
     replays, notes = replay_runs(
         runs, jobs=jobs, scheduler=scheduler, progress=progress
     )
     folds = _folds(len(runs), heldout)
     stages = {}
+    wear_force = None
     for stage, signal, unit in catalog.STAGES:
         candidates = [n for n in names if catalog.BY_NAME[n].stage == stage]
         data = (runs, replays, folds)
         if stage == "tracking":
             data = _replayed_only(runs, replays, heldout)
+        if stage == "width":
+            wear_force = fitting.choose_wear_force(runs, stages["force"])
         stages[stage] = _diagnose_stage(
             stage, signal, unit, candidates, data, tolerance[signal]
         )
@@ -108,7 +110,9 @@ def diagnose(
         stages=stages,
         heldout=heldout,
         folds=folds,
-        report=build_report(runs, replays, stages, heldout, folds, notes),
+        report=build_report(
+            runs, replays, stages, heldout, folds, notes, wear_force
+        ),
     )
 
 

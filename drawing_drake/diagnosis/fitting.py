@@ -2,7 +2,7 @@
 
 A stage model is its nominal parameters (force: theta, theta0; width: K_d;
 tracking: none) plus the parameters of the effects added to it, and its
-nuisances: the force sensor's zero, per run (``_less_sensor_zero``). Fits are
+nuisances: the force sensor's zero, per run (``_zero_of``). Fits are
 least squares over every sample of the given runs; an effect with variants
 (``force_nonlinearity``: stiffening or saturating) is fitted as each, and
 the better kept.
@@ -109,8 +109,7 @@ def residual(fit: StageFit, run, replay=None) -> np.ndarray:
         )
         return run.measured - predicted
     if fit.stage == "force":
-        predicted = predicted_force(fit, run)
-        return _less_sensor_zero(run.force - predicted, run)
+        return _less_sensor_zero(run.force - predicted_force(fit, run), run)
     predicted = catalog.predict_width(
         run,
         v["K_d"],
@@ -124,53 +123,83 @@ def residual(fit: StageFit, run, replay=None) -> np.ndarray:
     return run.width - predicted
 
 
-#: A run's own sensor zero may differ from the set's by this many times
-#: the error a tare over ``gap.WINDOW`` samples of its noise leaves.
+#: A gap counts a run's force offset beyond this many times the error a
+#: tare over ``gap.WINDOW`` samples of its noise leaves (``tare_error``).
 SENSOR_ZERO_SIGMAS = 3.0
 
 
 def _less_sensor_zero(residual, run) -> np.ndarray:
-    """A force residual less its run's own sensor zero: its mean, within
-    ``SENSOR_ZERO_SIGMAS`` times the error a tare over 0.2 s of the run's
-    sensor noise leaves. Each stroke's tare leaves its own zero (0.1-0.3 N
-    under a UR5e's noise), which is a nuisance, not an effect; an offset
-    larger than a tare can leave stays in the residual, as a quiet sensor's
-    runs keep a force law's offsets from run to run."""
-    return residual - _zero_of(residual, run)
+    """A force residual as the gap judges it: less its mean, within
+    ``SENSOR_ZERO_SIGMAS`` times what a tare leaves (``tare_error``). An
+    offset larger than a tare can leave stays in the residual, as a quiet
+    sensor's runs keep a force law's offsets from run to run."""
+    valid = np.isfinite(residual)
+    if not valid.any():
+        return residual
+    bound = SENSOR_ZERO_SIGMAS * tare_error(run)
+    return residual - float(np.clip(np.mean(residual[valid]), -bound, bound))
 
 
 def _zero_of(residual, run) -> float:
+    """A run's sensor zero (N) under a raw force residual, as the fit
+    estimates it: each stroke's tare leaves its own error, a nuisance
+    whose SD is ``tare_error`` (tau). With tau as its prior, the zero is
+    the residual's sum over (its samples + sigma^2 / tau^2), where
+    sigma^2 / tau^2 = ``gap.WINDOW`` (a tare averages WINDOW samples of
+    the run's own noise), and the fit pays ``_zero_penalty`` for it. A
+    zero free within 3 tau (what the gap allows) let a force map of any
+    slope fit a UR5e's runs: theta -280 N/m for a true -2000 on our
+    station's effect-free set, each run's offset read as its zero."""
     valid = np.isfinite(residual)
     if not valid.any():
         return 0.0
-    bound = SENSOR_ZERO_SIGMAS * tare_error(run)
-    return float(np.clip(np.mean(residual[valid]), -bound, bound))
+    return float(np.sum(residual[valid]) / (valid.sum() + gap.WINDOW))
+
+
+def _zero_penalty(zero: float) -> float:
+    """The residual the fit adds for a run's ``zero``: its square is the
+    zero's squared error over the tare's, in the units of the run's own
+    squared residuals (sigma^2 zero^2 / tau^2)."""
+    return float(np.sqrt(gap.WINDOW) * zero)
 
 
 def sensor_zero(fit: "StageFit", run) -> float:
-    """``run``'s sensor zero (N) under the force fit ``fit``: the mean of
-    its force residual, within what a tare leaves."""
+    """``run``'s sensor zero (N) under the force fit ``fit``."""
     return _zero_of(run.force - predicted_force(fit, run), run)
 
 
-def choose_wear_force(runs) -> bool:
-    """Set each run's ``force_zero``, the zero the width stage takes off
-    the measured force it wears and spreads by, and say whether it is used.
+def choose_wear_force(runs, force_stage=None) -> str:
+    """Set each run's ``wear_force``, the force (N) the width stage wears
+    and spreads the tip by, and say which it is.
 
-    The per-run zeros the nominal force map reads (less their common part,
-    the map's theta0) are a tare's errors, or what the map misses from run
-    to run (a force law, a surface), and the force data cannot tell which.
-    The widths are a second witness: the nominal width stage is fitted
-    with the measured force and with the force less those zeros, and the
-    one that predicts the widths better is kept.
+    ``modelled``: the force the force stage's fit predicts at the measured
+    tip, when that stage holds (within noise or explained): a sensor's
+    noise, tare error and drift then wear nothing. Else the measured
+    force averaged over 0.2 s, or that less each run's sensor zero
+    (``zeroed``), whichever predicts the widths better: the per-run zeros
+    a map that does not hold reads cannot tell a tare's error from what
+    the map misses from run to run.
     """
-    force_fit = fit_stage("force", [], runs)
+    if force_stage is not None and force_stage["status"] != "unexplained":
+        fit = force_stage["final"].full
+        for run in runs:
+            run.force_zero = sensor_zero(fit, run)
+            run.wear_force = catalog.in_contact(
+                run, np.maximum(predicted_force(fit, run), 0.0)
+            )
+        return "modelled"
+    force_fit = (
+        fit_stage("force", [], runs)
+        if force_stage is None
+        else force_stage["final"].full
+    )
     zeros = np.array([sensor_zero(force_fit, run) for run in runs])
     zeros -= float(np.mean(zeros))
     costs = []
     for candidate in (np.zeros(len(runs)), zeros):
         for run, zero in zip(runs, candidate, strict=True):
             run.force_zero = float(zero)
+            run.wear_force = None
         fit = fit_stage("width", [], runs)
         costs.append(
             sum(float(np.nansum(residual(fit, run) ** 2)) for run in runs)
@@ -178,7 +207,7 @@ def choose_wear_force(runs) -> bool:
     corrected = costs[1] < costs[0]
     for run, zero in zip(runs, zeros, strict=True):
         run.force_zero = float(zero) if corrected else 0.0
-    return corrected
+    return "zeroed" if corrected else "measured"
 
 
 def tare_error(run) -> float:
@@ -313,6 +342,10 @@ def _solve(problem, x0, free, variants, depth, runs, replays):
 
     def everything(x):
         fit = make(x)
+        if stage == "force":
+            return np.concatenate(
+                [_force_fit_residual(fit, run) for run in runs]
+            )
         parts = [
             residual(fit, run, None if replays is None else replays[k])
             for k, run in enumerate(runs)
@@ -348,6 +381,14 @@ def _solve(problem, x0, free, variants, depth, runs, replays):
         method="trf",
     )
     return make(solution.x), float(2.0 * solution.cost), len(solution.fun)
+
+
+def _force_fit_residual(fit, run) -> np.ndarray:
+    """What the force fit minimises for ``run``: its residual less its
+    sensor zero, and what that zero costs (``_zero_of``)."""
+    raw = run.force - predicted_force(fit, run)
+    zero = _zero_of(raw, run)
+    return np.append(raw - zero, _zero_penalty(zero))
 
 
 #: The tracking prediction is linear in these, given the latency; the

@@ -64,8 +64,11 @@ class DiagnosisRun:
       pixel_size: the camera's pixel on the paper at the image centre (m),
         from ``camera.yaml``.
       reference_width: the wanted width at each reference sample (m).
-      force_zero: the sensor zero (N) the width stage takes off the
-        measured force (``fitting.choose_wear_force``; 0 until then).
+      force_zero: the run's sensor zero (N) under the force stage's fit,
+        or the zero the width stage takes off the measured force
+        (``fitting.choose_wear_force``; 0 until then).
+      wear_force: the force (N) the width stage wears by, per sample, or
+        None for the measured one (``fitting.choose_wear_force``).
       info: the run's ``run.yaml`` (its station layout, when it has one,
         sets up the replay).
     """
@@ -86,6 +89,7 @@ class DiagnosisRun:
     pixel_size: float
     reference_width: np.ndarray = dc.field(default_factory=lambda: np.zeros(0))
     force_zero: float = 0.0
+    wear_force: np.ndarray | None = None
     info: object = None
 
     @property

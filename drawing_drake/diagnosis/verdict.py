@@ -10,7 +10,9 @@ from drawing_drake.diagnosis.replay import nominal_scenario
 FORMAT = "drawing-drake-diagnosis/1"
 
 
-def build_report(runs, replays, stages, heldout, folds, notes) -> dict:
+def build_report(
+    runs, replays, stages, heldout, folds, notes, wear_force
+) -> dict:
     """report.json's content (docs/design.md) from the stages' results."""
     from drawing_drake.diagnosis.advice import advice
 
@@ -79,7 +81,6 @@ def build_report(runs, replays, stages, heldout, folds, notes) -> dict:
         **stages["force"]["nominal"].full.nominal(),
         **stages["width"]["nominal"].full.nominal(),
     }
-    zeroed = any(run.force_zero != 0.0 for run in runs)
     report = {
         "format": FORMAT,
         "runs": [
@@ -99,7 +100,7 @@ def build_report(runs, replays, stages, heldout, folds, notes) -> dict:
         "folds": len(folds),
         "nominal": {
             **nominal,
-            "wear_force": "zeroed" if zeroed else "measured",
+            "wear_force": wear_force,
         },
         "arm": arm_figures(
             [nominal_scenario(run, **nominal) for run in runs],
