@@ -35,7 +35,7 @@ COMMANDS = list(every_command(build_parser()))
 def test_the_walk_finds_every_command():
     found = {" ".join(words) for words in COMMANDS}
     assert {"stroke make arc", "calibrate wear", "hardware draw"} <= found
-    assert len(found) == 26
+    assert len(found) == 27
 
 
 @pytest.mark.parametrize("words", COMMANDS, ids=" ".join)

@@ -159,6 +159,21 @@ def turns_to_fit(q) -> np.ndarray:
     return shift
 
 
+def joints_along(layout: ArmLayout, points, headings, labels) -> np.ndarray:
+    """Joint positions (N, 6, rad) putting the tip at ``points`` (N, 3 in
+    P, m) leaning to ``headings`` (rad), by IK from the layout's initial
+    position, each joint then shifted by ``turns_to_fit``, as a run
+    starts its wrist. Not checked against the limits: where ``|q|`` still
+    exceeds ``POSITION_LIMIT`` the path is beyond the arm.
+
+    Raises:
+      InputError: naming the first unreachable point (``labels[k]``).
+    """
+    targets = tool0_targets(layout, points, headings)
+    q = _solve_path(targets, layout.initial_position, labels, False)
+    return q + turns_to_fit(q)
+
+
 def _labels(what, points, times):
     return [
         f"{what} (t = {t:.3f} s, tip at ({p[0] * 1e3:.1f}, {p[1] * 1e3:.1f}, "

@@ -1,0 +1,304 @@
+"""The plan of a drawing: its paths in order, the tip's wear along them, and
+every refusal made before anything is written.
+
+All lengths in m, in the paper frame P; times in s. One pencil draws the
+whole drawing without re-sharpening, so each path starts with the tip as
+the paths before it left it. The tip depth d is predicted with the
+planning model (``predict_tip_depth``: ``d += K_d F |dxy|``) at the
+planner's nominal force (``planner.nominal_force``) while drawing, and
+does not change pen-up. A path is refused when:
+
+- it leaves the sheet: ``paper.size``, and no wider than the default sheet
+  the reference format accepts (``stroke.check_drawable``);
+- it is shorter than one sample step, or longer than one plan may be
+  (``ocp_problem.MAX_SAMPLES``);
+- its widths are beyond what the planner can reach with the tip as worn
+  by then (``ocp_problem.reachability_problems``, from the predicted d):
+  at gamma > 0 from the contact ellipse's minor axis (``swept`` law; less
+  with the paper's max() law) to its major axis, at gamma = 0 the one
+  width of the round tip, each over the wear the force bounds allow;
+- its pencil's lean (the nominal plan's heading, at gamma > 0) turns
+  through more than the UR5e's wrist can follow (+-2 pi), even started
+  whole turns away (``motion.turns_to_fit``), or a point is out of the
+  arm's reach (IK at every ``IK_EVERY``-th sample).
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from drawing_drake import tool
+from drawing_drake.config import DEFAULT_SHEET
+from drawing_drake.drawing.order import (
+    order_paths,
+    oriented,
+    pen_up_distance,
+    svg_order,
+)
+from drawing_drake.drawing.place import Placement, place, placement, sample
+from drawing_drake.drawing.svg import SvgDrawing
+from drawing_drake.errors import InputError
+from drawing_drake.stroke import MAX_DT, MAX_SPEED, MIN_DT, ReferenceStroke
+
+#: The IK check of the arm takes every this-many samples (and the last).
+IK_EVERY = 5
+
+
+@dc.dataclass(frozen=True)
+class PlannedPath:
+    """One path of the drawing plan, in drawing order.
+
+    Attributes:
+      id, label, element, closed, fill: as ``svg.SvgPath``.
+      reversed: drawn from its SVG end to its SVG start (a closed path:
+        the other way round).
+      reference: the reference stroke, frame P.
+      drawable: [narrowest, widest] width (m) the tip draws at its depth
+        before the path.
+      depth: [before, after] predicted tip depth (m).
+      pen_up_before: travel (m) from the previous path's end (0 for the
+        first).
+    """
+
+    id: str
+    label: str
+    element: str
+    closed: bool
+    fill: str | None
+    reversed: bool
+    reference: ReferenceStroke
+    drawable: tuple[float, float]
+    depth: tuple[float, float]
+    pen_up_before: float
+
+
+@dc.dataclass(frozen=True)
+class DrawingPlan:
+    """A drawing, placed, checked and ordered.
+
+    Attributes:
+      source: the SVG's name.
+      placement: how the drawing was put on the sheet.
+      sheet: the sheet checked against, [x, y] (m).
+      speed, dt: drawing speed (m/s) and sample step (s).
+      force: the nominal force the wear is predicted at (N).
+      paths: in drawing order.
+      pen_up: pen-up travel (m) in this order.
+      pen_up_svg_order: pen-up travel (m) in the SVG's order, each path
+        as written.
+      skipped: elements left out, by why.
+    """
+
+    source: str
+    placement: Placement
+    sheet: tuple[float, float]
+    speed: float
+    dt: float
+    force: float
+    paths: list[PlannedPath]
+    pen_up: float
+    pen_up_svg_order: float
+    skipped: dict[str, int]
+
+    @property
+    def length(self) -> float:
+        """Pen-down length (m) of the whole drawing."""
+        return sum(p.reference.length() for p in self.paths)
+
+    @property
+    def drawing_time(self) -> float:
+        """Pen-down time (s): the references' durations, summed."""
+        return sum(p.reference.duration for p in self.paths)
+
+
+def plan_drawing(
+    drawing: SvgDrawing,
+    scenario,
+    *,
+    speed: float = 0.025,
+    dt: float = 0.008,
+    offset=None,
+    fit: float | None = None,
+) -> DrawingPlan:
+    """Place, order and check ``drawing`` for ``scenario``'s pencil.
+
+    Raises:
+      InputError: the first path refused (see the module's docstring),
+        naming it and why, or a bad speed, step or placement.
+    """
+    if not (math.isfinite(speed) and 0 < speed <= MAX_SPEED):
+        raise InputError(
+            f"--speed {speed!r} m/s: must be in (0, {MAX_SPEED:g}] m/s (the "
+            "paper draws at 0.025)."
+        )
+    if not (math.isfinite(dt) and MIN_DT <= dt <= MAX_DT):
+        raise InputError(
+            f"--dt {dt!r} s: must be in [{MIN_DT:g}, {MAX_DT:g}] s (the "
+            "project's strokes use 0.008)."
+        )
+    sheet = tuple(
+        min(float(a), b)
+        for a, b in zip(scenario.paper.size, DEFAULT_SHEET, strict=True)
+    )
+    where = placement(drawing, scenario.paper.size, offset=offset, fit=fit)
+    placed = [place(p, where) for p in drawing.paths]
+    for path in placed:
+        _check_on_sheet(path, sheet, scenario.paper.size)
+    visits = order_paths(placed)
+    force = float(scenario.planner.nominal_force)
+    depth = float(scenario.tool.d0)
+    planned = []
+    previous_end = None
+    for visit in visits:
+        path = oriented(placed[visit.index], visit)
+        reference = sample(path, speed, dt)
+        after = _check_path(path.label, reference, depth, force, scenario)
+        start = reference.positions()[0]
+        gap = 0.0 if previous_end is None else np.hypot(*(start - previous_end))
+        previous_end = reference.positions()[-1]
+        planned.append(
+            PlannedPath(
+                id=path.id,
+                label=path.label,
+                element=path.element,
+                closed=path.closed,
+                fill=path.fill,
+                reversed=visit.reversed,
+                reference=reference,
+                drawable=drawable_widths(depth, scenario),
+                depth=(depth, after),
+                pen_up_before=float(gap),
+            )
+        )
+        depth = after
+    return DrawingPlan(
+        source=drawing.source,
+        placement=where,
+        sheet=sheet,
+        speed=speed,
+        dt=dt,
+        force=force,
+        paths=planned,
+        pen_up=pen_up_distance(placed, visits),
+        pen_up_svg_order=pen_up_distance(placed, svg_order(placed)),
+        skipped=drawing.skipped,
+    )
+
+
+def drawable_widths(d: float, scenario) -> tuple[float, float]:
+    """[narrowest, widest] width (m) the tip draws at depth ``d`` (m):
+    the planner's range at one depth (``reachability_problems``'s, with no
+    wear)."""
+    from drawing_drake.planning.ocp_problem import validate_planner
+
+    config = scenario.planner
+    validate_planner(config)
+    m, gamma = scenario.tool.m, scenario.tool.gamma
+    alpha, beta = tool.ellipse_axes(d, m, gamma)
+    if gamma == 0:
+        return float(alpha), float(alpha)
+    if config.width_model == "paper":
+        switch = tool.max_law_switch_angle(m, gamma)
+        return float(alpha * math.cos(switch)), float(alpha)
+    return float(beta), float(alpha)
+
+
+def _check_on_sheet(path, sheet, paper_size) -> None:
+    width, height = sheet
+    x, y = path.points[:, 0], path.points[:, 1]
+    off = np.flatnonzero((x < 0) | (x > width) | (y < 0) | (y > height))
+    if not off.size:
+        return
+    k = int(off[0])
+    limit = ""
+    if tuple(sheet) != tuple(float(v) for v in paper_size):
+        limit = (
+            f" (paper.size {list(paper_size)} m, no more than the "
+            f"{DEFAULT_SHEET[0]:g} x {DEFAULT_SHEET[1]:g} m sheet reference "
+            "strokes allow)"
+        )
+    raise InputError(
+        f"{path.label}: leaves the sheet at ({x[k] * 1e3:.2f}, "
+        f"{y[k] * 1e3:.2f}) mm in P; the sheet is [0, {width * 1e3:g}] x "
+        f"[0, {height * 1e3:g}] mm{limit}. Move the drawing (--offset X Y) "
+        "or scale it onto the sheet (--fit MARGIN)."
+    )
+
+
+def _check_path(label, reference, depth, force, scenario) -> float:
+    """Refuse a path the tip or the arm cannot draw; the depth after it."""
+    from drawing_drake.planning.nominal import predict_tip_depth
+    from drawing_drake.planning.ocp_problem import (
+        MAX_SAMPLES,
+        make_problem,
+        reachability_problems,
+    )
+
+    if len(reference) > MAX_SAMPLES:
+        raise InputError(
+            f"{label}: {reference.length() * 1e3:.1f} mm long, "
+            f"{len(reference)} samples, more than one plan takes "
+            f"({MAX_SAMPLES}); split the path."
+        )
+    model = scenario.planning_model
+    tool_then = dc.replace(scenario.tool, d0=depth)
+    problem = make_problem(
+        reference, tool_then, model, scenario.surface_map, scenario.planner
+    )
+    problems = reachability_problems(problem)
+    if problems:
+        narrow, wide = drawable_widths(depth, scenario)
+        raise InputError(
+            f"{label}: widths {reference.width.min() * 1e3:.3f}-"
+            f"{reference.width.max() * 1e3:.3f} mm cannot be drawn with the "
+            f"tip as worn by then (d = {depth * 1e3:.3f} mm: "
+            f"{narrow * 1e3:.3f}-{wide * 1e3:.3f} mm at gamma = "
+            f"{math.degrees(scenario.tool.gamma):.1f} deg): "
+            + "; ".join(problems)
+            + "."
+        )
+    forces = np.full(len(reference), force)
+    d = predict_tip_depth(reference.x, reference.y, forces, depth, model.K_d)
+    _check_arm(label, reference, tool_then, scenario, force)
+    return float(d[-1])
+
+
+def _check_arm(label, reference, tool_then, scenario, force) -> None:
+    """Refuse a path whose lean the wrist cannot follow, or out of reach."""
+    from drawing_drake.planning import motion
+    from drawing_drake.planning import ur5e_kinematics as kinematics
+    from drawing_drake.planning.nominal import nominal_plan
+
+    plan = nominal_plan(
+        reference, tool_then, scenario.planning_model, force=force
+    )
+    headings = motion.plan_headings(plan, scenario.tool.gamma)
+    keep = np.unique(
+        np.append(np.arange(0, len(plan), IK_EVERY), len(plan) - 1)
+    )
+    points = np.column_stack(
+        [reference.x[keep], reference.y[keep], np.zeros(len(keep))]
+    )
+    labels = [
+        f"{label}: sample {k} ({reference.x[k] * 1e3:.1f}, "
+        f"{reference.y[k] * 1e3:.1f}) mm in P"
+        for k in keep
+    ]
+    layout = motion.arm_layout(scenario)
+    q = motion.joints_along(layout, points, headings[keep], labels)
+    rows, joints = np.nonzero(np.abs(q) > kinematics.POSITION_LIMIT)
+    if not rows.size:
+        return
+    k, j = int(rows[0]), int(joints[0])
+    turn = np.unwrap(headings)
+    span = math.degrees(float(np.max(turn) - np.min(turn)))
+    raise InputError(
+        f"{label}: its pencil's lean turns through {span:.0f} deg at gamma "
+        f"= {math.degrees(scenario.tool.gamma):.1f} deg, and "
+        f"{kinematics.JOINT_NAMES[j]} would reach {q[k, j]:.3f} rad at "
+        f"sample {int(keep[k])}, beyond the UR5e's +-"
+        f"{kinematics.POSITION_LIMIT:.4f} rad even started whole turns "
+        "away; split the path (a closed loop is fine, a spiral of several "
+        "turns is not)."
+    )
