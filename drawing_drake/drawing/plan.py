@@ -9,7 +9,8 @@ planner's nominal force (``planner.nominal_force``) while drawing, and
 does not change pen-up. A path is refused when:
 
 - it leaves the sheet: ``paper.size``, and no wider than the default sheet
-  the reference format accepts (``stroke.check_drawable``);
+  the reference format accepts (``stroke.check_drawable``); ``--fit``
+  fits the drawing into that sheet too;
 - it is shorter than one sample step, or longer than one plan may be
   (``ocp_problem.MAX_SAMPLES``);
 - its widths are beyond what the planner can reach with the tip as worn
@@ -141,7 +142,7 @@ def plan_drawing(
         min(float(a), b)
         for a, b in zip(scenario.paper.size, DEFAULT_SHEET, strict=True)
     )
-    where = placement(drawing, scenario.paper.size, offset=offset, fit=fit)
+    where = placement(drawing, sheet, offset=offset, fit=fit)
     placed = [place(p, where) for p in drawing.paths]
     for path in placed:
         _check_on_sheet(path, sheet, scenario.paper.size)
