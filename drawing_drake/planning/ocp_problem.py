@@ -53,6 +53,17 @@ class PlanningError(InputError):
     """A plan that cannot be made: unreachable, infeasible, or unsolved."""
 
 
+def time_limit_error(
+    limit: float, solver: str, iterations: int | str, elapsed: float
+) -> PlanningError:
+    """The error of a solve stopped by ``planner.time_limit`` (s)."""
+    return PlanningError(
+        f"planner.time_limit = {limit:g} s reached after {iterations} "
+        f"iterations of {solver} ({elapsed:.3g} s): no plan. Raise "
+        "planner.time_limit (--time-limit), or null it for no limit."
+    )
+
+
 @dc.dataclass(kw_only=True)
 class PlannerConfig:
     """The OCP's weights, bounds and solver."""
@@ -75,9 +86,13 @@ class PlannerConfig:
     max_force: float = 4.0
     max_z_speed: float = 0.02
     max_psi_rate: float = 2.0
-    # Iteration limit and convergence tolerance (relative cost decrease).
+    # The SCP's iteration limit and convergence tolerance (relative cost
+    # decrease).
     max_iterations: int = 60
     tolerance: float = 1.0e-9
+    # Wall-clock limit on the solve (s), for every solver; None: no limit.
+    # Reaching it raises PlanningError.
+    time_limit: float | None = None
     # "error" refuses a reference the tip cannot draw; "warn" plans the
     # best it can and logs why.
     on_unreachable: str = "error"
@@ -119,6 +134,16 @@ def validate_planner(config: PlannerConfig) -> None:
         raise InputError(
             f"planner.max_iterations = {iterations!r}: must be an integer in "
             "[1, 100000]."
+        )
+    limit = config.time_limit
+    if limit is not None and not (
+        isinstance(limit, (int, float))
+        and not isinstance(limit, bool)
+        and math.isfinite(limit)
+        and limit > 0
+    ):
+        raise InputError(
+            f"planner.time_limit = {limit!r}: must be null (no limit) or > 0 s."
         )
     if config.on_unreachable not in ("error", "warn"):
         raise InputError(

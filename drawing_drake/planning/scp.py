@@ -7,12 +7,14 @@ backtracking line search on the true cost keeps every step a descent.
 """
 
 import math
+import time
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, SolverOptions
 
 from drawing_drake.planning.ocp_problem import (
     StrokeProblem,
+    time_limit_error,
 )
 from drawing_drake.planning.program import MM, build_linear_part, check_result
 
@@ -148,7 +150,13 @@ def _solve_working_set(solver, program, guess, options, points, problem):
 
 
 def solve_scp(problem: StrokeProblem, z0, psi0):
-    """Gauss-Newton SCP; returns (z m, psi, iterations, status)."""
+    """Gauss-Newton SCP; returns (z m, psi, iterations, status).
+
+    ``problem.config.time_limit`` (s), when set, is checked between
+    iterations: an iteration that ends past it without converging raises
+    PlanningError (one QP is never interrupted).
+    """
+    start = time.perf_counter()
     program = build_linear_part(problem)
     prog = program.prog
     c = problem.config
@@ -216,4 +224,7 @@ def solve_scp(problem: StrokeProblem, z0, psi0):
             break
         if relative < 1e-5:
             options = tight
+        elapsed = time.perf_counter() - start
+        if c.time_limit is not None and elapsed > c.time_limit:
+            raise time_limit_error(c.time_limit, "scp", iteration, elapsed)
     return z, psi, iteration, status
