@@ -1,5 +1,6 @@
 """The stroke planner against independent computations."""
 
+import dataclasses as dc
 import json
 import logging
 import math
@@ -73,22 +74,114 @@ def test_gamma50_tracks_width_and_path(paper_plan):
     assert heading_rate.max() <= 2.0 + 1e-6
 
 
-def test_second_solver_reaches_the_same_optimum():
-    reference = paper_stroke(leg=0.01)
-    scp = plan_stroke(reference, TILTED, MODEL)
-    snopt = plan_stroke(
-        reference, TILTED, MODEL, config=PlannerConfig(solver="snopt")
-    )
-    ipopt = plan_stroke(
-        reference, TILTED, MODEL, config=PlannerConfig(solver="ipopt")
-    )
-    for other in (snopt, ipopt):
-        assert other.stats["cost"] <= scp.stats["cost"] * (1 + 1e-9)
-        assert other.stats["cost"] == pytest.approx(scp.stats["cost"], rel=1e-4)
-        assert other.plan.width == pytest.approx(scp.plan.width, abs=2e-6)
+#: N = 50: small enough for IPOPT's quasi-Newton to finish in seconds.
+SMALL = paper_stroke(leg=0.005)
 
 
-def test_gamma0_is_the_least_squares_optimum_computed_here():
+@pytest.fixture(scope="module")
+def small_scp():
+    return plan_stroke(SMALL, TILTED, MODEL)
+
+
+def _no_scp(*args, **kwargs):
+    raise AssertionError("the SCP ran: SNOPT and IPOPT must plan alone")
+
+
+@pytest.mark.parametrize(
+    "solver, status",
+    [
+        ("snopt", "SNOPT info 1 (optimality"),
+        # 7-16 s on 2 shared cores.
+        pytest.param("ipopt", "IPOPT status 0 (", marks=pytest.mark.slow),
+    ],
+)
+def test_nlp_solvers_reach_the_scps_optimum_from_the_guess(
+    small_scp, monkeypatch, solver, status
+):
+    from drawing_drake.planning import ocp
+
+    monkeypatch.setattr(ocp, "solve_scp", _no_scp)
+    result = plan_stroke(
+        SMALL, TILTED, MODEL, config=PlannerConfig(solver=solver)
+    )
+    # The same optimum by a second method. Both stop at a relative
+    # optimality of ~1e-6 (SNOPT) and 1e-7 (IPOPT), whose cost differs from
+    # the SCP's by ~1e-8 relative (scripts/bench_nlp.py): 1e-6 holds it.
+    assert result.stats["cost"] == pytest.approx(
+        small_scp.stats["cost"], rel=1e-6
+    )
+    assert result.plan.width == pytest.approx(small_scp.plan.width, abs=2e-6)
+    assert result.stats["solver"] == solver
+    assert result.stats["status"].startswith(status)
+    # Their own count: a quasi-Newton method takes far more iterations
+    # than the SCP's Newton-like steps, and fewer than its limits.
+    assert small_scp.stats["iterations"] < result.stats["iterations"] < 5000
+    assert result.stats["solve_time_s"] > 0
+
+
+@pytest.mark.parametrize("solver", ["scp", "snopt", "ipopt"])
+def test_a_time_limit_too_short_raises_naming_it(solver):
+    config = PlannerConfig(solver=solver, time_limit=1e-3)
+    pattern = (
+        rf"planner.time_limit = 0.001 s reached after \d+ iterations of "
+        f"{solver} "
+    )
+    with pytest.raises(PlanningError, match=pattern):
+        plan_stroke(paper_stroke(leg=0.01), TILTED, MODEL, config=config)
+
+
+def test_ipopt_keeps_the_bounds_exactly():
+    # A nominal force above max_force pulls the force onto its bound, so
+    # the z bound is active; IPOPT's default bound relaxation would step
+    # past it by ~1e-8 relative.
+    from drawing_drake.planning.nlp import solve_nlp
+    from drawing_drake.planning.ocp import assemble_plan
+
+    config = PlannerConfig(max_force=1.2, nominal_force=3.0)
+    problem = _branched_problem(
+        SMALL, config=dc.replace(config, solver="ipopt")
+    )
+    z0, psi0 = _guess(problem)
+    solution = solve_nlp(problem, z0, psi0, "ipopt")
+    lower, upper = problem.z_bounds
+    # The returned z (m) is the program's z (mm) over MM: the division
+    # rounds by at most half an ulp of z, ~1e-19 m here.
+    rounding = np.spacing(np.abs(lower))
+    assert np.all(solution.z >= lower - rounding)
+    assert np.all(solution.z <= upper + rounding)
+    assert np.min(solution.z - lower) < 1e-9  # The bound is active.
+    assert np.all((solution.psi >= 0) & (solution.psi <= problem.psi_max))
+    # The plan's d starts at d0 and only grows (wear); its force, z
+    # through the linear force map, is within max_force to its rounding.
+    plan = assemble_plan(problem, solution.z, solution.psi)
+    assert plan.d[0] == TILTED.d0
+    assert np.all(np.diff(plan.d) >= 0)
+    assert plan.force.max() <= 1.2 * (1 + 1e-14)
+
+
+def test_a_point_past_a_bound_by_one_ulp_is_refused():
+    from drawing_drake.planning.nlp import bound_violations
+    from drawing_drake.planning.program import MM, build_linear_part
+
+    problem = _branched_problem(SMALL)
+    program = build_linear_part(problem)
+    z0, psi0 = _guess(problem)
+
+    def point(z_mm):
+        x = np.zeros(program.prog.num_vars())
+        x[program.z_index] = z_mm
+        x[program.d_index] = MM * problem.depth(z_mm / MM)
+        x[program.psi_index] = psi0
+        return x
+
+    assert bound_violations(program, point(MM * z0)) == []
+    on_bound = MM * problem.z_bounds[0]
+    assert bound_violations(program, point(on_bound)) == []
+    [message] = bound_violations(
+        program, point(np.nextafter(on_bound, -np.inf))
+    )
+    assert message.startswith("bound on z_mm broken by")
+
     # A round tip, psi fixed: the OCP is linear least squares in z when no
     # bound is active. Build and solve its normal equations independently.
     round_tip = ToolConfig(gamma=0.0, d0=1.8e-3)
@@ -260,6 +353,37 @@ def test_plan_bad_input_exits_2_and_writes_nothing(
     assert not out.exists()
 
 
+@pytest.mark.parametrize("solver", ["scp", "snopt"])
+def test_plan_time_limit_is_one_line_exit_2_and_no_file(
+    tmp_path, capsys, solver
+):
+    reference = write_reference(paper_stroke(leg=0.01), tmp_path / "ref.csv")
+    out, stats = tmp_path / "plan.csv", tmp_path / "stats.json"
+    code = main(
+        [
+            "plan",
+            "--reference",
+            str(reference),
+            "--out",
+            str(out),
+            "--stats",
+            str(stats),
+            "--solver",
+            solver,
+            "--time-limit",
+            "0.001",
+        ]
+    )
+    assert code == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith(
+        "drawing-drake: error: planner.time_limit = 0.001 s reached after "
+    )
+    assert captured.err.count("\n") == 1 and "Traceback" not in captured.err
+    assert not out.exists() and not stats.exists()
+    assert list(tmp_path.iterdir()) == [reference]
+
+
 def test_paper_plan_is_executable_through_the_corner(paper_plan):
     # The pencil's heading turns through the corner (psi's mirror and the
     # ellipse's half-turn symmetry): the UR5e follows within its limits.
@@ -276,7 +400,7 @@ def test_paper_plan_is_executable_through_the_corner(paper_plan):
     assert speed.max() < 0.9 * math.pi
 
 
-def _branched_problem(reference, tool_config=TILTED):
+def _branched_problem(reference, tool_config=TILTED, config=None):
     from drawing_drake.planning.ocp_problem import (
         choose_heading_branches,
         initial_guess,
@@ -285,9 +409,22 @@ def _branched_problem(reference, tool_config=TILTED):
     from drawing_drake.planning.surface_map import SurfaceMap
 
     problem = make_problem(
-        reference, tool_config, MODEL, SurfaceMap(), PlannerConfig()
+        reference, tool_config, MODEL, SurfaceMap(), config or PlannerConfig()
     )
     return choose_heading_branches(problem, initial_guess(problem)[1])[0]
+
+
+def _guess(problem):
+    """The planner's guess, psi on the problem's chosen branches."""
+    from drawing_drake.planning.ocp_problem import (
+        choose_heading_branches,
+        initial_guess,
+    )
+
+    z0, psi0 = initial_guess(dc.replace(problem, sign=None, turn=None))
+    return z0, choose_heading_branches(
+        dc.replace(problem, sign=None, turn=None), psi0
+    )[1]
 
 
 @pytest.mark.parametrize("gamma", [0.0, TILTED.gamma])

@@ -30,7 +30,15 @@ def add_parser(commands) -> None:
         choices=["scp", "snopt", "ipopt"],
         default=None,
         help="scp (default: Gauss-Newton over Clarabel), or SNOPT / IPOPT "
-        "polishing its solution",
+        "solving the NLP from the same initial guess",
+    )
+    plan.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop the solver after S seconds of wall time with an error "
+        "and no plan (overrides planner.time_limit; default: no limit)",
     )
     plan.add_argument(
         "--width-model",
@@ -66,6 +74,8 @@ def run(args) -> int:
         config = scenario.planner
         if args.solver:
             config.solver = args.solver
+        if args.time_limit is not None:
+            config.time_limit = args.time_limit
         if args.width_model:
             config.width_model = args.width_model
         if args.allow_unreachable:

@@ -109,19 +109,12 @@ def plan_stroke(
         z0, psi0 = initial_guess(problem)
     problem, psi0 = choose_heading_branches(problem, psi0, heading)
     built = time.perf_counter()
-    z, psi, iterations, status = solve_scp(problem, z0, psi0)
-    if config.solver != "scp":
-        z_scp, psi_scp, cost_scp = z, psi, problem.cost(z, psi)
-        try:
-            z, psi, _, polish = solve_nlp(problem, z, psi, config.solver)
-            status = f"scp {status}, then {config.solver} {polish}"
-        except PlanningError as error:
-            # The SCP's point is feasible and stationary; a polish that
-            # cannot improve it (SNOPT info 41) leaves it as it is.
-            _log.info("polish stopped: %s", error)
-            status = f"scp {status}; {config.solver} could not improve it"
-        if problem.cost(z, psi) > cost_scp:  # Never hand back worse.
-            z, psi = z_scp, psi_scp
+    if config.solver == "scp":
+        z, psi, iterations, status = solve_scp(problem, z0, psi0)
+    else:
+        solution = solve_nlp(problem, z0, psi0, config.solver)
+        z, psi = solution.z, solution.psi
+        iterations, status = solution.iterations, solution.status
     solved = time.perf_counter()
     plan = assemble_plan(problem, z, psi)
     stats = {
