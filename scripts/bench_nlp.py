@@ -17,7 +17,8 @@ Each run has a time limit (``--time-limit``, s), and prints time, cost
 relative to the SCP's, iterations and the solver's own status (a failure
 is a row too):
 
-    .venv/bin/python scripts/bench_nlp.py [--legs 0.005 0.01] [--time-limit 120]
+    PYTHONPATH=. .venv/bin/python scripts/bench_nlp.py \
+        [--legs 0.005 0.01] [--time-limit 120]
 """
 
 import argparse
@@ -58,52 +59,39 @@ def add_vector_width_cost(program, problem) -> None:
     program.prog.AddCost(cost, vars=np.concatenate([program.d, program.psi]))
 
 
-def with_option(solver_name, name, value):
-    """nlp's options with one of them changed."""
-    shipped = nlp._options
-
-    def options(*args):
-        o = shipped(*args)
-        solver = (
-            nlp.SnoptSolver() if solver_name == "snopt" else nlp.IpoptSolver()
-        )
-        o.SetOption(solver.solver_id(), name, value)
-        return o
-
-    return options
-
-
 VARIANTS = {
-    "snopt shipped": ("snopt", None, None),
+    # name: (solver, width costs, module constant changed from shipped)
+    "snopt shipped": ("snopt", None, {}),
     "snopt limited memory": (
         "snopt",
         None,
-        with_option("snopt", "Hessian limited memory", ""),
+        {"SNOPT_HESSIAN": "Hessian limited memory"},
     ),
-    "snopt vector cost": ("snopt", add_vector_width_cost, None),
-    "ipopt shipped": ("ipopt", None, None),
-    "ipopt 6 updates": (
-        "ipopt",
-        None,
-        with_option("ipopt", "limited_memory_max_history", 6),
-    ),
+    "snopt vector cost": ("snopt", add_vector_width_cost, {}),
+    "ipopt shipped": ("ipopt", None, {}),
+    "ipopt 6 updates": ("ipopt", None, {"IPOPT_HISTORY": 6}),
 }
 
 
 def run(problem, z0, psi0, variant, cost_scp):
-    solver, add_width, options = VARIANTS[variant]
-    shipped = nlp._options
-    if options is not None:
-        nlp._options = options
+    solver, add_width, changed = VARIANTS[variant]
+    shipped = {name: getattr(nlp, name) for name in changed}
+    for name, value in changed.items():
+        setattr(nlp, name, value)
     start = time.perf_counter()
     try:
         s = nlp.solve_nlp(problem, z0, psi0, solver, add_width=add_width)
         cost = problem.cost(s.z, s.psi)
         row = (f"{(cost - cost_scp) / cost_scp:+.1e}", s.iterations, s.status)
     except PlanningError as error:
-        row = ("-", "-", str(error).split(": ", 1)[1].split(";")[0][:90])
+        message = str(error)
+        if message.startswith("planner.time_limit"):
+            row = ("-", "-", message.split(":")[0])
+        else:
+            row = ("-", "-", message.split(": ", 1)[1].split(";")[0])
     finally:
-        nlp._options = shipped
+        for name, value in shipped.items():
+            setattr(nlp, name, value)
     return time.perf_counter() - start, row
 
 

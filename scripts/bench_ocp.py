@@ -7,7 +7,9 @@ deg) and planning model, this solves the condensed OCP of
 ``drawing_drake.planning.ocp_problem`` with
 
 - the project's planner: ``scp`` (Gauss-Newton over Clarabel, in
-  MathematicalProgram), ``snopt`` and ``ipopt`` (each polishing the SCP);
+  MathematicalProgram); ``--solvers scp snopt ipopt`` adds SNOPT and
+  IPOPT, each solving from the same guess with a 120 s time limit (they
+  take seconds to minutes beyond N = 100: scripts/bench_nlp.py);
 - the peer: the same variables, constraints, cost and initial guess in
   CasADi, solved by IPOPT with exact Hessians (CasADi is the ``bench``
   extra: pip install -e '.[bench]');
@@ -137,7 +139,7 @@ def project_solve(reference, solver):
             reference,
             ToolConfig(),
             PlanningModelConfig(),
-            config=PlannerConfig(solver=solver),
+            config=PlannerConfig(solver=solver, time_limit=120.0),
         )
     except Exception as error:  # Reported, not hidden: the bench goes on.
         return {
@@ -203,9 +205,7 @@ def main() -> int:
     parser.add_argument(
         "--sizes", type=int, nargs="+", default=[125, 250, 500, 1000]
     )
-    parser.add_argument(
-        "--solvers", nargs="+", default=["scp", "snopt", "ipopt"]
-    )
+    parser.add_argument("--solvers", nargs="+", default=["scp"])
     args = parser.parse_args()
     if args.scale_one:
         print(json.dumps(scale_one(args.scale_one)))

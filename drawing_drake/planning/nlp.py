@@ -65,6 +65,9 @@ SNOPT_INFO = {
     84: "not enough real storage",
 }
 SNOPT_TIME_LIMIT = 34
+#: SNOPT's Hessian and IPOPT's limited-memory history (see ``_options``).
+SNOPT_HESSIAN = "Hessian full memory"
+IPOPT_HISTORY = 200
 IPOPT_WALL_TIME_EXCEEDED = "Wall time exceeded"
 #: Slack on the general linear constraints (wear, rates), in the program's
 #: units (mm, rad): an interior-point solver satisfies them to its own
@@ -131,7 +134,7 @@ def _options(solver_name: str, time_limit, print_file: Path, size: int):
         # nonlinear variables is limited memory, which cannot learn this
         # cost's curvature (five decades): 9,739 major iterations at N = 50
         # against 98 (scripts/bench_nlp.py).
-        options.SetOption(sid, "Hessian full memory", "")
+        options.SetOption(sid, SNOPT_HESSIAN, "")
         options.SetOption(sid, "Major iterations limit", 10000)
         options.SetOption(sid, "Iterations limit", 1000000)
         options.SetOption(sid, "Major optimality tolerance", 1e-6)
@@ -150,7 +153,7 @@ def _options(solver_name: str, time_limit, print_file: Path, size: int):
         # Drake's IPOPT has no exact Hessian: with its default 6
         # limited-memory updates it stops in ERROR_IN_STEP_COMPUTATION at
         # N = 50; with 200 it converges there (scripts/bench_nlp.py).
-        options.SetOption(sid, "limited_memory_max_history", 200)
+        options.SetOption(sid, "limited_memory_max_history", IPOPT_HISTORY)
         # Exact bounds: IPOPT's default relaxes them by 1e-8 relative.
         options.SetOption(sid, "bound_relax_factor", 0.0)
         options.SetOption(sid, "honor_original_bounds", "yes")

@@ -1,20 +1,24 @@
 """The stroke planner: the condensed OCP (``ocp_problem``) planned by one of
-three solvers, on one MathematicalProgram (``program``):
+three solvers, on one MathematicalProgram (``program``), all from the same
+initial guess (``initial_guess`` or a warm start, after
+``choose_heading_branches``):
 
 - ``scp`` (default, ``scp.py``): Gauss-Newton sequential convex
   programming over Clarabel.
 - ``snopt`` and ``ipopt`` (``nlp.py``): the NLP with the width terms as
-  symbolic costs, polishing the SCP's solution. From the structure-aware
-  guess alone both are far slower: the cost's curvature spans five decades
-  (the weak pull on the force against the psi-rate term), which their
-  quasi-Newton Hessians must learn. SNOPT from the guess hit its 10,000
-  major iterations at N = 50; from the SCP solution it finishes at N = 500
-  (times: docs/performance.md). IPOPT (limited-memory Hessians in Drake)
-  polishes small problems but stops with ERROR_IN_STEP_COMPUTATION at
-  N = 500.
+  symbolic costs, solved by SNOPT (full-memory quasi-Newton Hessian) or
+  IPOPT (200 limited-memory updates, exact bounds). The plan is theirs:
+  their own status and iterations go into the stats, and a failure raises
+  PlanningError with that status; the SCP is never run for them. They are
+  far slower than the SCP, whose per-sample Newton models see the cost's
+  curvature (five decades) at once while their quasi-Newton Hessians must
+  learn it: SNOPT takes 0.1 s at N = 50 and 0.7-0.8 s at N = 100, IPOPT
+  6 s at N = 50 and fails at N = 100 (docs/planning.md, measured with
+  scripts/bench_nlp.py).
 
-scripts/bench_ocp.py compares all three with CasADi + IPOPT (exact Hessian)
-on the same problem.
+``planner.time_limit`` bounds every solver's wall time; reaching it raises
+PlanningError naming the limit. scripts/bench_ocp.py compares the SCP with
+CasADi + IPOPT (exact Hessian) on the same problem.
 """
 
 import dataclasses as dc
