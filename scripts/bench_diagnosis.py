@@ -486,7 +486,13 @@ def _summary(rows) -> None:
 def _twenty_runs(root: Path, jobs: int) -> None:
     directory = root / "twenty"
     if directory.is_dir():
-        runs = sorted(p for part in directory.iterdir() for p in part.iterdir())
+        runs = sorted(
+            p
+            for part in directory.iterdir()
+            if part.is_dir()
+            for p in part.iterdir()
+            if p.is_dir()
+        )
     else:
         runs = []
         text = "{effects: {surface_height: {slope: [0.002, 0.001]}}}"
