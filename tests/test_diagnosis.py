@@ -731,3 +731,50 @@ def test_the_tip_wears_by_the_modelled_force_when_the_force_map_holds():
     stage["status"] = "unexplained"
     assert fitting.choose_wear_force(runs, stage) in ("measured", "zeroed")
     assert all(run.wear_force is None for run in runs)
+
+
+def _ranked(name, offsets, rng, before):
+    """A ranking entry for ``name`` whose held-out runs keep ``offsets``
+    (m) of systematic width error, with 2 um of noise."""
+    from types import SimpleNamespace
+
+    stats = [
+        gap.summarise(offset + 2e-6 * rng.standard_normal(300))
+        for offset in offsets
+    ]
+    cv = SimpleNamespace(stats=stats, full=SimpleNamespace(variants={}))
+    after = gap.pooled(stats)
+    return {
+        "name": name,
+        "cv": cv,
+        "after": after,
+        "shrink": gap.shrink(before["gap"], after["gap"]),
+    }
+
+
+@pytest.mark.parametrize(
+    "tip_left, chosen", [(2.6e-6, "tip_offset"), (9e-6, "camera_bias")]
+)
+def test_a_simpler_effect_as_good_as_the_leader_is_named(tip_left, chosen):
+    # A camera's bias and scale (2 parameters) against a tip offset (1):
+    # when the tip offset explains the gap within the leader's interval,
+    # the runs cannot prefer the leader, and the simpler one is named.
+    from types import SimpleNamespace
+
+    from drawing_drake.diagnosis.diagnose import _simplest_first
+
+    rng = np.random.default_rng(4)
+    runs = 8
+    nominal_stats = [
+        gap.summarise(20e-6 + 2e-6 * rng.standard_normal(300))
+        for _ in range(runs)
+    ]
+    nominal = SimpleNamespace(stats=nominal_stats)
+    before = gap.pooled(nominal_stats)
+    # What the camera leaves differs from run to run: its interval is wide.
+    left = np.array([0.0, 5.0, -4.0, 6.0, 1.0, -5.0, 3.0, 0.0]) * 1e-6
+    camera = _ranked("camera_bias", left, rng, before)
+    tip = _ranked("tip_offset", [tip_left] * runs, rng, before)
+    ranking = _simplest_first([camera, tip], nominal, before, 8e-6)
+    assert ranking[0]["name"] == chosen
+    assert {entry["name"] for entry in ranking} == {"camera_bias", "tip_offset"}

@@ -1,5 +1,7 @@
 """A plain-language paragraph a lab engineer can act on, from a report."""
 
+import math
+
 from drawing_drake.diagnosis import catalog
 
 
@@ -112,6 +114,41 @@ def effect_sentence(effect: dict, arm: dict | None = None) -> str:
     return f"{name}: {p}"
 
 
+#: What tells an effect from another that explains a gap as well.
+TELLS_APART = {
+    "tip_offset": "measure the sharpened tip's depth d0",
+    "camera_bias": "photograph a printed line of known width",
+    "graphite_spread": "draw one line at several forces",
+    "wear_law": "draw lines at several forces and speeds",
+}
+
+
+def _rivals(report: dict, signal: str, detail: dict) -> list[str]:
+    """A sentence for each effect not chosen on ``signal`` whose held-out
+    shrink is at least the low end of the chosen one's interval: the runs
+    cannot tell them apart (a tip offset and a camera's scale both widen
+    every line)."""
+    low = (detail.get("shrink_interval") or [math.inf])[0]
+    sentences = []
+    for effect in report["effects"]:
+        if effect["signal"] != signal or effect["chosen"]:
+            continue
+        if not effect["shrink"] >= low:
+            continue
+        checks = [
+            TELLS_APART[n]
+            for n in (*detail["effects"], effect["name"])
+            if n in TELLS_APART
+        ]
+        sentences.append(
+            f"{effect['name']} explains it about as well "
+            f"({effect['shrink']:.0%}, against {detail['shrink']:.0%}): "
+            "these runs cannot tell them apart, and the simpler is named"
+            + (f"; to tell, {' or '.join(checks)}." if checks else ".")
+        )
+    return sentences
+
+
 def _camera_error(p, width=1e-3) -> float:
     """What a ``camera_bias`` fit adds to a ``width`` (m) line."""
     return p["width_scale"] * width + p["width_bias"]
@@ -218,6 +255,7 @@ def advice(report: dict) -> str:
                 effect_sentence(chosen[n], report.get("arm"))
                 for n in detail["effects"]
             ]
+            sentences += _rivals(report, signal, detail)
         else:
             ranked = [e for e in report["effects"] if e["signal"] == signal]
             best = (

@@ -249,6 +249,33 @@ def _complexity(effect, cv) -> int:
     return effect.complexity(cv.full.variants.get(effect.name))
 
 
+def _simplest_first(ranking, nominal, before, tolerance):
+    """``ranking`` with the leader replaced by a simpler effect that
+    explains the gap (``explains``) with a shrink within the leader's 95 %
+    interval, when there is one: the runs cannot prefer the leader, so
+    the fewer parameters win (a tip offset against a camera's bias and
+    scale, which both widen every line)."""
+    if len(ranking) < 2:
+        return ranking
+    leader = ranking[0]
+    low = gap.bootstrap_shrink(nominal.stats, leader["cv"].stats)[0]
+
+    def size(entry):
+        return _complexity(catalog.BY_NAME[entry["name"]], entry["cv"])
+
+    simpler = [
+        entry
+        for entry in ranking[1:]
+        if size(entry) < size(leader)
+        and entry["shrink"] >= low
+        and explains(before["gap"], entry["after"], tolerance)
+    ]
+    if not simpler:
+        return ranking
+    first = simpler[0]
+    return [first] + [entry for entry in ranking if entry is not first]
+
+
 def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
     """One stage's nominal gap, its significance and, when significant,
     the ranked effects and the choice; ``data`` is (runs, replays, folds),
@@ -317,6 +344,7 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
             }
         )
     ranking.sort(key=lambda e: -e["score"])
+    ranking = _simplest_first(ranking, nominal, before, tolerance)
     result["ranking"] = ranking
     best = ranking[0]
     chosen, final = [best["name"]], best["cv"]
