@@ -29,7 +29,6 @@ import math
 
 import numpy as np
 
-from drawing_drake import tool
 from drawing_drake.config import DEFAULT_SHEET
 from drawing_drake.drawing.order import (
     order_paths,
@@ -189,20 +188,18 @@ def plan_drawing(
 
 def drawable_widths(d: float, scenario) -> tuple[float, float]:
     """[narrowest, widest] width (m) the tip draws at depth ``d`` (m):
-    the planner's range at one depth (``reachability_problems``'s, with no
+    the planner's range at one depth (``ocp_problem.width_range``, with no
     wear)."""
-    from drawing_drake.planning.ocp_problem import validate_planner
+    from drawing_drake.planning.ocp_problem import (
+        validate_planner,
+        width_range,
+    )
 
-    config = scenario.planner
-    validate_planner(config)
-    m, gamma = scenario.tool.m, scenario.tool.gamma
-    alpha, beta = tool.ellipse_axes(d, m, gamma)
-    if gamma == 0:
-        return float(alpha), float(alpha)
-    if config.width_model == "paper":
-        switch = tool.max_law_switch_angle(m, gamma)
-        return float(alpha * math.cos(switch)), float(alpha)
-    return float(beta), float(alpha)
+    validate_planner(scenario.planner)
+    narrowest, widest = width_range(
+        d, d, scenario.tool, scenario.planner.width_model
+    )
+    return float(narrowest), float(widest)
 
 
 def _check_on_sheet(path, sheet, paper_size) -> None:

@@ -260,12 +260,7 @@ def make_problem(
     step = np.hypot(np.diff(reference.x), np.diff(reference.y))
     z_ref = surface.height(reference.x, reference.y)
     c_alpha, c_beta = tool.ellipse_axes(1.0, tool_config.m, tool_config.gamma)
-    if tool_config.gamma == 0:
-        psi_max = 0.0
-    elif config.width_model == "paper":
-        psi_max = tool.max_law_switch_angle(tool_config.m, tool_config.gamma)
-    else:
-        psi_max = math.pi / 2
+    psi_max = psi_bound(tool_config, config.width_model)
     theta, theta0 = model.theta, model.theta0
     # theta < 0: more force is lower z.
     lower = z_ref + (config.max_force - theta0) / theta
@@ -284,6 +279,32 @@ def make_problem(
     )
 
 
+def psi_bound(tool_config: ToolConfig, width_model: str) -> float:
+    """The largest psi (rad) the planner turns the pencil to: 0 at
+    gamma = 0 (a round tip has no orientation), the max() law's switch
+    angle with the paper's law, pi / 2 with the swept ellipse."""
+    if tool_config.gamma == 0:
+        return 0.0
+    if width_model == "paper":
+        return tool.max_law_switch_angle(tool_config.m, tool_config.gamma)
+    return math.pi / 2
+
+
+def width_range(d_narrow, d_wide, tool_config: ToolConfig, width_model):
+    """(narrowest, widest) width (m) the tip draws: turned to its narrowest
+    at depth ``d_narrow``, along its major axis at ``d_wide`` (m; scalars
+    or arrays)."""
+    c_alpha, c_beta = tool.ellipse_axes(1.0, tool_config.m, tool_config.gamma)
+    psi_max = psi_bound(tool_config, width_model)
+    if psi_max == 0:
+        narrowest = c_alpha * d_narrow
+    elif width_model == "paper":
+        narrowest = c_alpha * d_narrow * math.cos(psi_max)
+    else:
+        narrowest = c_beta * d_narrow
+    return narrowest, c_alpha * d_wide
+
+
 def reachability_problems(problem: StrokeProblem) -> list[str]:
     """Why the reference cannot be drawn, in numbers; empty if it can.
 
@@ -292,16 +313,12 @@ def reachability_problems(problem: StrokeProblem) -> list[str]:
     (always at the force limit).
     """
     reference = problem.reference
-    c_alpha, c_beta = problem.width_per_depth
+    c_alpha, _ = problem.width_per_depth
     d_low = problem.depth(problem.z_bounds[1])
     d_high = problem.depth(problem.z_bounds[0])
-    widest = c_alpha * d_high
-    if problem.psi_max == 0:
-        narrowest = c_alpha * d_low
-    elif problem.config.width_model == "paper":
-        narrowest = c_alpha * d_low * math.cos(problem.psi_max)
-    else:
-        narrowest = c_beta * d_low
+    narrowest, widest = width_range(
+        d_low, d_high, problem.tool, problem.config.width_model
+    )
     slack = 1e-6
     gamma = math.degrees(problem.tool.gamma)
     found = []
