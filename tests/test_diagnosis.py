@@ -778,3 +778,43 @@ def test_a_simpler_effect_as_good_as_the_leader_is_named(tip_left, chosen):
     ranking = _simplest_first([camera, tip], nominal, before, 8e-6)
     assert ranking[0]["name"] == chosen
     assert {entry["name"] for entry in ranking} == {"camera_bias", "tip_offset"}
+
+
+@pytest.mark.parametrize(
+    "by_map, by_sensor, kept",
+    [
+        ("explained", "explained", "modelled"),
+        ("unexplained", "explained", "measured"),
+        ("unexplained", "unexplained", "modelled"),
+    ],
+)
+def test_the_width_stage_falls_back_to_the_sensor_when_the_map_fails(
+    monkeypatch, by_map, by_sensor, kept
+):
+    # The width stage wears by the force map; only when that leaves the gap
+    # unexplained is the measured force tried, and kept if it explains it.
+    from types import SimpleNamespace
+
+    from drawing_drake.diagnosis import diagnose as diagnosis
+
+    runs = [run for run, _ in _tared_runs(1)]
+    force_fit = fitting.fit_stage("force", [], runs)
+    force_stage = {
+        "status": "within_noise",
+        "final": SimpleNamespace(full=force_fit),
+    }
+
+    def stage(name, signal, unit, candidates, data, tolerance):
+        modelled = data[0][0].wear_force is not None
+        return {"status": by_map if modelled else by_sensor}
+
+    monkeypatch.setattr(diagnosis, "_diagnose_stage", stage)
+    result, wear_force = diagnosis._diagnose_width(
+        [], (runs, None, None), 8e-6, force_stage
+    )
+    assert wear_force == kept
+    assert result["status"] == (by_map if kept == "modelled" else by_sensor)
+    # The runs wear by the force the kept result was diagnosed with.
+    assert all(
+        (run.wear_force is not None) == (kept == "modelled") for run in runs
+    )

@@ -100,7 +100,10 @@ def diagnose(
         if stage == "tracking":
             data = _replayed_only(runs, replays, heldout)
         if stage == "width":
-            wear_force = fitting.choose_wear_force(runs, stages["force"])
+            stages[stage], wear_force = _diagnose_width(
+                candidates, data, tolerance[signal], stages["force"]
+            )
+            continue
         stages[stage] = _diagnose_stage(
             stage, signal, unit, candidates, data, tolerance[signal]
         )
@@ -114,6 +117,28 @@ def diagnose(
             runs, replays, stages, heldout, folds, notes, wear_force
         ),
     )
+
+
+def _diagnose_width(candidates, data, tolerance, force_stage):
+    """The width stage and the force it wears by (``choose_wear_force``):
+    the force map's prediction when the force stage holds. When that
+    leaves the width gap unexplained it is diagnosed again by the measured
+    force, which is kept if it explains the gap: a steep wear law (F^3)
+    cubes the map's error on each run, and on the lab world's F^3 set the
+    held-out shrink was 45 % by the map against 71 % by the sensor."""
+    runs = data[0]
+    wear_force = fitting.choose_wear_force(runs, force_stage)
+    result = _diagnose_stage("width", "width", "m", candidates, data, tolerance)
+    if wear_force != "modelled" or result["status"] != "unexplained":
+        return result, wear_force
+    kept = [(run.force_zero, run.wear_force) for run in runs]
+    measured = fitting.choose_wear_force(runs)
+    other = _diagnose_stage("width", "width", "m", candidates, data, tolerance)
+    if other["status"] == "explained":
+        return other, measured
+    for run, (zero, force) in zip(runs, kept, strict=True):
+        run.force_zero, run.wear_force = zero, force
+    return result, wear_force
 
 
 def resolve_tolerances(runs, overrides=None) -> dict:
