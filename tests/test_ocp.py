@@ -282,20 +282,18 @@ def test_bad_bounds_are_named():
         )
 
 
-def test_plan_command_writes_plan_and_stats(tmp_path, capsys):
+def _plan_command(tmp_path, *extra):
+    """``plan`` on a short paper stroke with --out and --stats in
+    ``tmp_path``; returns (exit code, reference, plan path, stats path)."""
     reference = write_reference(paper_stroke(leg=0.01), tmp_path / "ref.csv")
     out, stats = tmp_path / "plan.csv", tmp_path / "stats.json"
-    code = main(
-        [
-            "plan",
-            "--reference",
-            str(reference),
-            "--out",
-            str(out),
-            "--stats",
-            str(stats),
-        ]
-    )
+    command = ["plan", "--reference", str(reference), "--out", str(out)]
+    code = main(command + ["--stats", str(stats), *extra])
+    return code, reference, out, stats
+
+
+def test_plan_command_writes_plan_and_stats(tmp_path, capsys):
+    code, reference, out, stats = _plan_command(tmp_path)
     assert code == 0
     data = json.loads(stats.read_text())
     for key in (
@@ -357,22 +355,8 @@ def test_plan_bad_input_exits_2_and_writes_nothing(
 def test_plan_time_limit_is_one_line_exit_2_and_no_file(
     tmp_path, capsys, solver
 ):
-    reference = write_reference(paper_stroke(leg=0.01), tmp_path / "ref.csv")
-    out, stats = tmp_path / "plan.csv", tmp_path / "stats.json"
-    code = main(
-        [
-            "plan",
-            "--reference",
-            str(reference),
-            "--out",
-            str(out),
-            "--stats",
-            str(stats),
-            "--solver",
-            solver,
-            "--time-limit",
-            "0.001",
-        ]
+    code, reference, out, stats = _plan_command(
+        tmp_path, "--solver", solver, "--time-limit", "0.001"
     )
     assert code == 2
     captured = capsys.readouterr()
