@@ -33,9 +33,14 @@ VELOCITY_LIMIT = math.pi
 HOME = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0])
 
 
-def _dh(theta, d, a, alpha):
+_COS_ALPHA = [math.cos(alpha) for alpha in DH_ALPHA]
+_SIN_ALPHA = [math.sin(alpha) for alpha in DH_ALPHA]
+
+
+def _dh(theta, i):
     ct, st = math.cos(theta), math.sin(theta)
-    ca, sa = math.cos(alpha), math.sin(alpha)
+    ca, sa = _COS_ALPHA[i], _SIN_ALPHA[i]
+    a, d = DH_A[i], DH_D[i]
     return np.array(
         [
             [ct, -st * ca, st * sa, a * ct],
@@ -50,7 +55,7 @@ def frames(q) -> list[np.ndarray]:
     """X_B_Fi, i = 0..6, of the DH frames (4x4), F6 = tool0."""
     out = [np.eye(4)]
     for i in range(6):
-        out.append(out[-1] @ _dh(q[i], DH_D[i], DH_A[i], DH_ALPHA[i]))
+        out.append(out[-1] @ _dh(q[i], i))
     return out
 
 
@@ -63,11 +68,11 @@ def jacobian(q) -> np.ndarray:
     """Geometric Jacobian (6x6) of tool0 in B: rows [w; v] (rad/s; m/s)."""
     poses = frames(q)
     tip = poses[-1][:3, 3]
-    J = np.zeros((6, 6))
-    for i in range(6):
-        axis = poses[i][:3, 2]
-        J[:3, i] = axis
-        J[3:, i] = np.cross(axis, tip - poses[i][:3, 3])
+    axes = np.array([X[:3, 2] for X in poses[:6]])
+    arms = tip - np.array([X[:3, 3] for X in poses[:6]])
+    J = np.empty((6, 6))
+    J[:3] = axes.T
+    J[3:] = np.cross(axes, arms).T
     return J
 
 
