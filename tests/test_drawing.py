@@ -1,4 +1,4 @@
-"""Drawings: an SVG read, placed, refused, ordered, and the dry run."""
+"""Drawings: an SVG read, placed, refused, ordered, the dry run, and drawn."""
 
 import json
 import math
@@ -15,7 +15,7 @@ from drawing_drake.drawing.svg import read_svg
 from drawing_drake.errors import InputError
 from drawing_drake.scenario import LoadScenario
 from drawing_drake.stroke import read_reference
-from tests.helpers import SCENARIOS
+from tests.helpers import FAST, SCENARIOS
 
 GAMMA50 = SCENARIOS / "paper_gamma50.yaml"
 GAMMA0 = SCENARIOS / "paper_gamma0.yaml"
@@ -364,9 +364,210 @@ def test_a_refusal_writes_nothing(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["drawing.svg"]
 
 
-def test_draw_without_dry_run_is_not_built_yet(tmp_path, capsys):
+def test_bad_counts_of_paths_are_refused(tmp_path, capsys):
     drawing = svg(tmp_path, line(10, 10, 40, 10))
-    out = tmp_path / "plan"
-    assert draw(drawing, "--out", out) == 2
-    assert "not built yet; pass --dry-run" in capsys.readouterr().err
+    out = tmp_path / "drawn"
+    assert draw(drawing, "--out", out, "--correct-every", "-1") == 2
+    error = capsys.readouterr().err
+    assert "--correct-every -1: must be a whole number of paths >= 0" in error
+    assert draw(drawing, "--out", out, "--resharpen-every", "-2") == 2
+    assert "--resharpen-every -2: must be" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_hardware_needs_a_robot_scenario(tmp_path, capsys):
+    drawing = svg(tmp_path, line(10, 10, 40, 10))
+    out = tmp_path / "drawn"
+    assert draw(drawing, "--scenario", GAMMA50, "--out", out, "--hardware") == 2
+    error = capsys.readouterr().err
+    assert "--hardware: the scenario's driver is Ur5eSimDriver" in error
+    assert "!Ur5eRtdeDriver" in error and not out.exists()
+
+
+# --- Drawing: the camera's correction ----------------------------------------
+
+
+def test_the_depth_the_camera_saw_is_recovered_from_widths(gamma50):
+    # Widths drawn by a tip 40 um deeper than planned, at the planned psi:
+    # the correction's offset is the 40 um, whatever the samples lost at
+    # the ends; too few widths correct nothing.
+    from drawing_drake.drawing.draw import depth_from_widths
+    from drawing_drake.planning.ocp import plan_stroke
+    from drawing_drake.stroke import line_stroke
+    from drawing_drake.tool import ellipse_axes, swept_width
+
+    reference = line_stroke(length=0.02, start=(0.06, 0.05), width=0.9e-3)
+    plan = plan_stroke(
+        reference,
+        gamma50.tool,
+        gamma50.planning_model,
+        config=gamma50.planner,
+    ).plan
+    alpha, beta = ellipse_axes(plan.d + 40e-6, 5.45, gamma50.tool.gamma)
+    widths = swept_width(alpha, beta, plan.psi)
+    widths[:5] = np.nan
+    widths[-3:] = 5e-3  # The end cap, read wrong: left out.
+    correction = depth_from_widths(widths, plan, reference, gamma50)
+    assert correction.offset == pytest.approx(40e-6, rel=1e-9)
+    span = 1.5 * 0.9e-3 / (0.025 * 0.008)  # Samples within 1.5 widths.
+    assert correction.samples == len(plan) - 2 * math.ceil(span)
+    widths[10:] = np.nan
+    assert depth_from_widths(widths, plan, reference, gamma50) is None
+
+
+# --- Drawing on the simulated station ----------------------------------------
+
+#: The world wears 30 % faster than the planning model believes (0.78e-3
+#: against 0.6e-3 1/N), and presses 25 % harder (theta -2000 against
+#: -1600 N/m, as paper_gamma50.yaml states).
+WORLD_WEARS_FASTER = "{world: {K_d: 0.78e-3}, " + FAST + "}"
+
+
+def three_lines(tmp_path):
+    body = "".join(
+        line(60, y, 72, y, id=name)
+        for name, y in (("a", 70), ("b", 80), ("c", 90))
+    )
+    return svg(tmp_path, body)
+
+
+@pytest.fixture(scope="module")
+def drawn(tmp_path_factory):
+    """Three 12 mm lines drawn at gamma = 50 deg, corrected after each,
+    the pencil re-sharpened after the second."""
+    tmp_path = tmp_path_factory.mktemp("drawn")
+    out = tmp_path / "drawn"
+    code = draw(
+        three_lines(tmp_path),
+        "--scenario",
+        GAMMA50,
+        "--scenario-text",
+        WORLD_WEARS_FASTER,
+        "--resharpen-every",
+        "2",
+        "--out",
+        out,
+    )
+    assert code == 0
+    return out, yaml.safe_load((out / "drawing.yaml").read_text())
+
+
+@pytest.mark.slow
+def test_a_drawing_writes_its_runs_sheet_and_errors(drawn):
+    import cv2
+
+    from drawing_drake.measurement.raster import error_metric
+    from drawing_drake.runlog import read_run
+
+    out, document = drawn
+    assert document["format"] == "drawing-drake-drawing/1"
+    assert document["drawn"]["complete"] is True
+    assert document["drawn"]["paths"] == 3
+    manifest = json.loads((out / ".drawing-drake-manifest.json").read_text())
+    assert manifest["kind"] == "drawing"
+    for name in ("sheet.png", "widths.png", "summary.md"):
+        assert name in manifest["files"]
+    canvases, errors = [], []
+    summary = (out / "summary.md").read_text()
+    for entry in document["paths"]:
+        run = read_run(out / entry["run"])
+        assert run.info.iteration == entry["order"]
+        canvases.append(run.canvas)
+        # The width error, from the run's own files.
+        widths = np.asarray(run.widths["width"], dtype=float)
+        metric = error_metric(widths, run.reference.width)
+        assert entry["drawn"]["width_error"] == pytest.approx(metric["mae_m"])
+        assert f"| {metric['mae_m'] * 1e6:.1f} |" in summary
+        errors.append(np.abs(widths - run.reference.width))
+    overall = np.nanmean(np.concatenate(errors))
+    assert document["drawn"]["width_error"] == pytest.approx(overall)
+    assert f"**{overall * 1e6:.1f} um**" in summary
+    # The sheet is the darkest pixel of the three photographs.
+    sheet = cv2.imread(str(out / "sheet.png"), cv2.IMREAD_UNCHANGED)
+    np.testing.assert_array_equal(sheet, np.minimum.reduce(canvases))
+    assert (out / "widths.png").read_bytes().startswith(b"\x89PNG")
+
+
+@pytest.mark.slow
+def test_the_pencil_carries_its_wear_and_is_re_sharpened(drawn):
+    from drawing_drake.runlog import read_run
+
+    out, document = drawn
+    first, second, third = (p["drawn"] for p in document["paths"])
+    depth = [p["tip_depth"] for p in (first, second, third)]
+    # Carried: the world's tip starts path 2 where path 1 left it, as path
+    # 2's own truth.yaml says (the stated d0 plus the world's tip offset);
+    # by its first sample the touch-down has worn it by some 0.01 um.
+    before, after = depth[1]["world"][0], depth[0]["world"][1]
+    assert 0 <= before - after < 0.05e-6
+    run = read_run(out / document["paths"][1]["run"], read_truth=True)
+    truth = yaml.safe_load(run.truth)
+    start = run.info.tool.d0 + truth["effects"]["tip_offset"]["offset"]
+    assert start == pytest.approx(depth[0]["world"][1], rel=1e-12)
+    assert depth[1]["predicted"][0] == depth[0]["estimated"][1]
+    assert run.info.tool.d0 == depth[1]["predicted"][0]
+    # Re-sharpened before path 3: the world and the estimate at d0 again.
+    assert document["drawn"]["resharpened_before"] == [3]
+    assert third["resharpened"] and not second["resharpened"]
+    assert 0 <= depth[2]["world"][0] - 1.8e-3 < 0.05e-6
+    assert depth[2]["predicted"][0] == 1.8e-3
+
+
+@pytest.mark.slow
+def test_the_camera_corrects_the_estimate_towards_the_world(drawn):
+    # The world wears faster than the planning model: each path's
+    # corrected estimate is nearer the world's depth than the prediction
+    # from the paths' wear alone (the dry run's, at the nominal force).
+    _, document = drawn
+    for entry in document["paths"]:
+        depth = entry["drawn"]["tip_depth"]
+        world = depth["world"][1]
+        open_loop = entry["tip_depth"][1]
+        if entry["order"] == 3:
+            # Re-sharpened: the dry run's prediction never sharpens.
+            open_loop -= document["paths"][1]["tip_depth"][1] - 1.8e-3
+        assert world > open_loop  # It does wear faster.
+        assert abs(depth["estimated"][1] - world) < abs(open_loop - world)
+        assert entry["drawn"]["correction"]["samples"] > 40
+
+
+@pytest.mark.slow
+def test_a_stopped_drawing_keeps_the_paths_drawn(tmp_path, monkeypatch, capsys):
+    # The robot stops path 2: path 1's run, path 2's own log and
+    # drawing.yaml as far as it got are kept in <out>.incomplete.
+    from drawing_drake.drawing import draw as drawing_draw
+    from drawing_drake.run import RunStopped, draw_stroke
+    from drawing_drake.runlog import read_run
+
+    def stopping(scenario, plan, reference, **kwargs):
+        run = draw_stroke(scenario, plan, reference, **kwargs)
+        if kwargs["iteration"] == 2:
+            raise RunStopped("the robot stopped the run: force limit.", run)
+        return run
+
+    monkeypatch.setattr(drawing_draw, "draw_stroke", stopping)
+    body = line(60, 70, 70, 70, id="a") + line(60, 80, 70, 80, id="b")
+    out = tmp_path / "drawn"
+    code = draw(
+        svg(tmp_path, body),
+        "--scenario",
+        GAMMA50,
+        "--scenario-text",
+        FAST,
+        "--out",
+        out,
+    )
+    error = capsys.readouterr().err
+    kept = tmp_path / "drawn.incomplete"
+    assert code == 3
+    assert "force limit" in error and f"kept in {kept}" in error
+    assert not out.exists()
+    assert sorted(p.name for p in (kept / "paths").iterdir()) == [
+        "001_a",
+        "002_b",
+    ]
+    assert read_run(kept / "paths" / "002_b").info.iteration == 2
+    document = yaml.safe_load((kept / "drawing.yaml").read_text())
+    assert document["drawn"]["complete"] is False
+    assert document["drawn"]["paths"] == 1
+    assert document["paths"][1]["drawn"] is None

@@ -1,8 +1,12 @@
 """``drawing-drake draw``: a whole SVG drawing with one wearing pencil.
 
-For now only the plan of the drawing (``--dry-run``): the paths read,
-placed, checked against the tip and the arm, and ordered, written as
-``drawing.yaml`` and one reference stroke per path (docs/design.md).
+The paths are read, placed, checked against the tip and the arm, and
+ordered (``drawing.plan``); ``--dry-run`` writes that plan
+(``drawing.yaml`` and one reference stroke per path). Without it each path
+is planned from the estimated tip, drawn on the scenario's station (the
+robot for a ``!Ur5eRtdeDriver`` driver) and the estimate corrected by the
+camera (``drawing.draw``), written as one run log per path, the sheet, the
+width errors and ``drawing.yaml`` (``drawing.drawn``; docs/design.md).
 """
 
 from pathlib import Path
@@ -15,8 +19,9 @@ from drawing_drake.outputs import Outputs
 def add_parser(commands) -> None:
     draw = commands.add_parser(
         "draw",
-        help="plan a whole SVG drawing: its paths in order, each a "
-        "reference stroke (--dry-run)",
+        help="draw a whole SVG drawing with one wearing pencil, path by "
+        "path, correcting the tip's estimate from the camera (--dry-run: "
+        "write its plan only)",
     )
     draw.add_argument("drawing", type=Path, help="the SVG file")
     add_scenario_options(draw)
@@ -51,32 +56,64 @@ def add_parser(commands) -> None:
         "on every side, centred; stroke widths are not scaled",
     )
     draw.add_argument(
+        "--correct-every",
+        type=int,
+        default=1,
+        metavar="K",
+        help="correct the tip's estimated depth from the camera's widths "
+        "after every K paths; 0 draws open loop (default %(default)s)",
+    )
+    draw.add_argument(
+        "--resharpen-every",
+        type=int,
+        default=0,
+        metavar="K",
+        help="pause to re-sharpen the pencil after every K paths; 0 never "
+        "(default %(default)s)",
+    )
+    draw.add_argument(
+        "--hardware",
+        action="store_true",
+        help="draw on the robot: the scenario must have a !Ur5eRtdeDriver "
+        "driver (that driver alone already draws on the robot)",
+    )
+    draw.add_argument(
         "--dry-run",
         action="store_true",
-        help="write the plan of the drawing only (required for now)",
+        help="write the plan of the drawing only (drawing.yaml, paths/*.csv)",
     )
-    add_out(draw, "output directory (drawing.yaml, paths/)")
+    add_out(
+        draw,
+        "output directory (drawing.yaml, paths/, and when drawn sheet.png, "
+        "widths.png, summary.md)",
+    )
     draw.set_defaults(func=run)
 
 
 def run(args) -> int:
+    from drawing_drake.drawing import drawn, result
+    from drawing_drake.drawing.draw import check_every
     from drawing_drake.drawing.plan import plan_drawing
-    from drawing_drake.drawing.result import KIND, write_drawing_plan
     from drawing_drake.drawing.svg import read_svg
-    from drawing_drake.scenario import LoadScenario
+    from drawing_drake.scenario import LoadScenario, Ur5eRtdeDriver
 
-    if not args.dry_run:
-        raise InputError(
-            "draw without --dry-run: drawing on the station is not built "
-            "yet; pass --dry-run to write the plan of the drawing, then "
-            "plan and simulate its paths/*.csv one by one."
-        )
+    check_every(args.correct_every, "--correct-every", "correct the depth")
+    check_every(args.resharpen_every, "--resharpen-every", "re-sharpen")
+    kind = result.KIND if args.dry_run else drawn.KIND
     inputs = [args.drawing, args.scenario]
     with Outputs(inputs=inputs, overwrite=args.overwrite) as outputs:
-        staged = outputs.directory(args.out, KIND, "--out")
+        staged = outputs.directory(args.out, kind, "--out")
         scenario = LoadScenario(
             filename=args.scenario, scenario_text=args.scenario_text
         )
+        hardware = isinstance(scenario.driver, Ur5eRtdeDriver)
+        if args.hardware and not hardware:
+            raise InputError(
+                f"--hardware: the scenario's driver is "
+                f"{type(scenario.driver).__name__}; drawing on the robot "
+                "needs a !Ur5eRtdeDriver scenario (e.g. "
+                "models/scenarios/ur5e_hardware.yaml)."
+            )
         drawing = read_svg(args.drawing)
         plan = plan_drawing(
             drawing,
@@ -87,13 +124,49 @@ def run(args) -> int:
             fit=args.fit,
         )
         name = None if args.scenario is None else str(args.scenario)
-        write_drawing_plan(plan, staged, name)
-    print(summary(plan, args.out))
+        if args.dry_run:
+            result.write_drawing_plan(plan, staged, name)
+        else:
+            done = drawn.write_drawing(
+                plan,
+                scenario,
+                staged,
+                scenario_name=name,
+                correct_every=args.correct_every,
+                resharpen_every=args.resharpen_every,
+            )
+    print(summary(plan, args.out, drawn=not args.dry_run))
+    if not args.dry_run:
+        print(drawn_summary(done, args.out))
     return 0
 
 
-def summary(plan, out) -> str:
-    """A few lines about a drawing plan."""
+def drawn_summary(drawing, out) -> str:
+    """A few lines about a drawn drawing."""
+    from drawing_drake.drawing.drawn import drawing_error
+
+    error = drawing_error(drawing)
+    shown = "not measured" if error != error else f"{error * 1e6:.1f} um"
+    last = drawing.paths[-1]
+    world = (
+        ""
+        if last.world is None
+        else f", the world's {last.world[1] * 1e3:.4f} mm"
+    )
+    return "\n".join(
+        [
+            f"width error (mean absolute) {shown} over the drawing",
+            f"tip depth after the last path: estimated "
+            f"{last.estimated[1] * 1e3:.4f} mm{world}",
+            f"wrote {Path(out) / 'drawing.yaml'}, sheet.png, widths.png, "
+            f"summary.md and {len(drawing.paths)} runs in "
+            f"{Path(out) / 'paths'}",
+        ]
+    )
+
+
+def summary(plan, out, *, drawn: bool = False) -> str:
+    """A few lines about a drawing plan (``drawn``: without the files)."""
     skipped = sum(plan.skipped.values())
     filled = sum(p.fill is not None for p in plan.paths)
     saved = plan.pen_up_svg_order - plan.pen_up
@@ -117,8 +190,9 @@ def summary(plan, out) -> str:
             f"{filled} closed paths have a fill: recorded, not hatched "
             "(a later slice)"
         )
-    lines.append(
-        f"wrote {Path(out) / 'drawing.yaml'} and {len(plan.paths)} "
-        f"paths in {Path(out) / 'paths'}"
-    )
+    if not drawn:
+        lines.append(
+            f"wrote {Path(out) / 'drawing.yaml'} and {len(plan.paths)} "
+            f"paths in {Path(out) / 'paths'}"
+        )
     return "\n".join(lines)

@@ -5,8 +5,11 @@
 - ``place``: put the drawing on the sheet (frame P) and sample each path
   into a reference stroke.
 - ``order``: the drawing order that cuts the pen-up travel.
-- ``plan``: the drawing plan: the order, the predicted tip wear, the
-  refusals, and the ``drawing.yaml`` + ``paths/`` directory.
+- ``plan``: the drawing plan: the order, the predicted tip wear and the
+  refusals; ``result``: its ``drawing.yaml`` + ``paths/`` directory.
+- ``draw``: the plan drawn on the station, path by path, the tip's
+  estimate corrected by the camera; ``drawn``: the drawn drawing's
+  directory (runs, sheet, width errors).
 
 docs/design.md ("drawing.yaml") describes the result.
 """

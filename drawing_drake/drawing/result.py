@@ -19,15 +19,20 @@ PLAN_FILE = "drawing.yaml"
 PATHS = "paths"
 
 
-def path_file_names(plan: DrawingPlan) -> list[str]:
-    """``NNN_<id>.csv`` per path, in drawing order (NNN from 001; the id's
+def path_names(plan: DrawingPlan) -> list[str]:
+    """``NNN_<id>`` per path, in drawing order (NNN from 001; the id's
     characters other than letters, digits, ``-``, ``_`` and ``.`` become
     ``_``)."""
     digits = max(3, len(str(len(plan.paths))))
     return [
-        f"{k:0{digits}d}_{re.sub(r'[^A-Za-z0-9_.-]', '_', p.id)}.csv"
+        f"{k:0{digits}d}_{re.sub(r'[^A-Za-z0-9_.-]', '_', p.id)}"
         for k, p in enumerate(plan.paths, start=1)
     ]
+
+
+def path_file_names(plan: DrawingPlan) -> list[str]:
+    """``NNN_<id>.csv`` per path, in drawing order (``path_names``)."""
+    return [f"{name}.csv" for name in path_names(plan)]
 
 
 def plan_document(plan: DrawingPlan, scenario_name: str | None) -> dict:

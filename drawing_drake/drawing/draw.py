@@ -1,0 +1,336 @@
+"""Drawing a DrawingPlan on the station: plan, draw, correct, path by path.
+
+One pencil draws the whole drawing. Before each path the planner
+(``plan_stroke``) is given the tool with ``d0`` = the estimated current
+tip depth (m); the path is drawn by ``run.draw_stroke`` on whichever
+station the scenario names (simulated, or the robot for a
+``!Ur5eRtdeDriver`` driver: the same diagram and loop); in simulation the
+world's pencil carries its wear to the next path (``run.carry_wear``).
+
+The estimate of the depth d after a path is the planner's prediction
+(``plan.d[-1]``: ``d += K_d F |dxy|`` at the planned force), corrected by
+the camera after every ``correct_every``-th path (``depth_from_widths``).
+The planning model's width law is linear in d at a fixed psi (both ellipse
+axes are), so each measured width w_i at the planned psi_i gives the depth
+the camera saw, ``w_i / W(1, psi_i)``. Its offset from the planned depth,
+``w_i / W(1, psi_i) - plan.d_i``, is taken as the median over the samples
+with a width, away from the path's ends and corners (as the learning does:
+within ``1.5`` widths of them the photograph's end caps and the corner's
+overlap read wrong), and added to the planned depth at the path's end.
+The offset holds what the wear model got wrong so far, and also what the
+width law gets wrong at this tip: the next path is planned to the widths
+the camera would read. Fewer than ``MIN_SAMPLES`` such samples (or under
+half the path) leave the prediction uncorrected.
+
+Re-sharpening (``resharpen_every``): before path k + 1, when k is a
+multiple, the estimate returns to the stated ``tool.d0`` and the simulated
+world's pencil to its sharpened depth (``tool.d0`` plus any
+``tip_offset``); on a robot, the operator sharpens the pencil.
+"""
+
+import copy
+import dataclasses as dc
+import logging
+import time
+
+import numpy as np
+
+from drawing_drake import tool
+from drawing_drake.drawing.plan import DrawingPlan, PlannedPath
+from drawing_drake.errors import InputError
+from drawing_drake.measurement.raster import (
+    error_metric,
+    excluded_near_features,
+)
+from drawing_drake.planning.ocp import plan_stroke
+from drawing_drake.run import (
+    RunStopped,
+    calibrate_camera,
+    carry_wear,
+    draw_stroke,
+)
+from drawing_drake.runlog import write_run
+from drawing_drake.scenario import Scenario, Ur5eRtdeDriver
+from drawing_drake.world import TipOffset
+
+_log = logging.getLogger(__name__)
+
+#: A correction needs this many samples with a width away from the ends.
+MIN_SAMPLES = 10
+#: Samples within this many of the path's widest widths (m of arc) of an
+#: end or corner are left out of the correction.
+END_WIDTHS = 1.5
+
+
+@dc.dataclass(frozen=True)
+class Correction:
+    """The camera's correction of the tip depth after a path.
+
+    Attributes:
+      offset: median of (the depth the camera saw - the planned depth) (m).
+      samples: samples the median is over.
+    """
+
+    offset: float
+    samples: int
+
+
+@dc.dataclass
+class DrawnPath:
+    """One path as drawn.
+
+    Attributes:
+      order: 1, 2, ... in drawing order.
+      path: the planned path.
+      run_dir: its run log, relative to the drawing's directory.
+      resharpened: the pencil was re-sharpened just before it.
+      predicted: [before, after] tip depth (m): the estimate the planner
+        started from, and the plan's prediction at the path's end.
+      estimated: [before, after] (m): after = the prediction, corrected by
+        the camera when it was.
+      world: [before, after] the simulated world's tip depth (m; the
+        world's tip at the first and last plan sample), None on hardware.
+      correction: the camera's, or None (not due, or too few samples).
+      metric: the width error (``raster.error_metric``) against the
+        reference.
+      widths: the measured widths (m) per reference sample, NaN where
+        not found.
+      planning_time, wall_time, simulated_time, draw_wall_time: s: the
+        planner's, the run's, its diagram time, and pen-down wall time.
+      unreachable: why the planner could not reach the reference (empty
+        when it could).
+      stopped: why the robot stopped the run ("" when it did not).
+    """
+
+    order: int
+    path: PlannedPath
+    run_dir: str
+    resharpened: bool
+    predicted: tuple[float, float]
+    estimated: tuple[float, float]
+    world: tuple[float, float] | None
+    correction: Correction | None
+    metric: dict
+    widths: np.ndarray
+    planning_time: float
+    wall_time: float
+    simulated_time: float
+    draw_wall_time: float
+    unreachable: list[str]
+    stopped: str = ""
+
+
+@dc.dataclass
+class Drawing:
+    """A drawing as drawn so far: its plan, its paths, the sheet.
+
+    Attributes:
+      sheet: the darkest-pixel composite of the runs' photographs (uint8
+        rows x cols x 3, as ``canvas.png``), None before the first run.
+      correct_every, resharpen_every: as ``draw_drawing``'s.
+      source: ``sim`` or ``hardware``.
+    """
+
+    plan: DrawingPlan
+    paths: list[DrawnPath]
+    sheet: np.ndarray | None
+    correct_every: int
+    resharpen_every: int
+    source: str
+
+
+def check_every(value, option: str, what: str) -> int:
+    """``value`` as a count of paths >= 0, or InputError naming ``option``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise InputError(
+            f"{option} {value!r}: must be a whole number of paths >= 0 "
+            f"({what}; 0 never)."
+        )
+    return value
+
+
+def draw_drawing(
+    plan: DrawingPlan,
+    scenario: Scenario,
+    directory,
+    run_dirs: list[str],
+    *,
+    correct_every: int = 1,
+    resharpen_every: int = 0,
+    progress=None,
+) -> Drawing:
+    """Draw ``plan``'s paths in order; see the module's docstring.
+
+    Args:
+      directory: where each path's run log is written as it is drawn, at
+        ``directory / run_dirs[k]``, so a drawing that stops keeps every
+        finished path's run (and the stopped run's own log).
+      correct_every: correct the estimate after every this-many paths (0:
+        open loop).
+      resharpen_every: re-sharpen after every this-many paths (0: never).
+      progress: called with the ``Drawing`` after each path, or None.
+
+    Raises:
+      InputError: a bad ``correct_every`` or ``resharpen_every``.
+      RunStopped: the robot stopped a run (its log is written first).
+    """
+    check_every(correct_every, "--correct-every", "correct the tip's depth")
+    check_every(resharpen_every, "--resharpen-every", "re-sharpen")
+    hardware = isinstance(scenario.driver, Ur5eRtdeDriver)
+    H, lens = calibrate_camera(scenario)
+    sharpened = _world_sharpened_depth(scenario)
+    drawing = Drawing(
+        plan=plan,
+        paths=[],
+        sheet=None,
+        correct_every=correct_every,
+        resharpen_every=resharpen_every,
+        source="hardware" if hardware else "sim",
+    )
+    estimate = float(scenario.tool.d0)
+    carried = None
+    for k, (path, name) in enumerate(zip(plan.paths, run_dirs, strict=True), 1):
+        resharpen = k > 1 and resharpen_every and (k - 1) % resharpen_every == 0
+        if resharpen:
+            _log.warning(
+                "re-sharpen the pencil before path %d (%s)", k, path.label
+            )
+            estimate, carried = float(scenario.tool.d0), None
+        this = copy.deepcopy(scenario)
+        this.tool.d0 = estimate
+        if carried is not None:
+            this = carry_wear(this, carried)
+        else:
+            _sharpen_world(this, sharpened)
+        config = copy.deepcopy(scenario.planner)
+        config.on_unreachable = "warn"
+        start = time.perf_counter()
+        result = plan_stroke(
+            path.reference,
+            this.tool,
+            this.planning_model,
+            surface=this.surface_map,
+            config=config,
+            sheet=this.paper.size,
+            log_unreachable=False,
+        )
+        planning_time = time.perf_counter() - start
+        unreachable = list(result.stats["unreachable"])
+        if unreachable:
+            _log.warning(
+                "%s: unreachable with the tip as estimated (d = %.4f mm): "
+                "%s; drawing the closest stroke.",
+                path.label,
+                estimate * 1e3,
+                "; ".join(unreachable),
+            )
+        notes = f"drawing {plan.source}, path {k} of {len(plan.paths)}"
+        try:
+            run = draw_stroke(
+                this,
+                result.plan,
+                path.reference,
+                H_paper_from_image=H,
+                lens=lens,
+                iteration=k,
+                notes=f"{notes}: {path.label}",
+            )
+        except RunStopped as stop:
+            if stop.run.log is not None:
+                write_run(stop.run.log, directory / name)
+            raise
+        write_run(run.log, directory / name)
+        planned = result.plan
+        correction = None
+        if correct_every and k % correct_every == 0:
+            correction = depth_from_widths(
+                run.log.widths["width"], planned, path.reference, this
+            )
+        after = float(planned.d[-1])
+        if correction is not None:
+            after = max(after + correction.offset, 0.0)
+        world = None
+        if run.world_tip_depth is not None:
+            world = (float(run.true_tip_state[0, 0]), run.world_tip_depth)
+        widths = np.asarray(run.log.widths["width"], dtype=float)
+        drawing.paths.append(
+            DrawnPath(
+                order=k,
+                path=path,
+                run_dir=name,
+                resharpened=bool(resharpen),
+                predicted=(estimate, float(planned.d[-1])),
+                estimated=(estimate, after),
+                world=world,
+                correction=correction,
+                metric=error_metric(widths, path.reference.width),
+                widths=widths,
+                planning_time=planning_time,
+                wall_time=run.wall_time,
+                simulated_time=run.simulated_time,
+                draw_wall_time=run.draw_wall_time,
+                unreachable=unreachable,
+            )
+        )
+        canvas = np.asarray(run.log.canvas)
+        drawing.sheet = (
+            canvas.copy()
+            if drawing.sheet is None
+            else np.minimum(drawing.sheet, canvas)
+        )
+        estimate, carried = after, run
+        if progress is not None:
+            progress(drawing)
+    return drawing
+
+
+def width_per_depth(psi, tool_config, width_model: str):
+    """The planning model's width (m) per metre of tip depth at ``psi``
+    (rad): the width law at d = 1, since both ellipse axes scale with d."""
+    c_alpha, c_beta = tool.ellipse_axes(1.0, tool_config.m, tool_config.gamma)
+    psi = np.abs(np.asarray(psi, dtype=float))
+    if width_model == "swept":
+        return tool.swept_width(c_alpha, c_beta, psi)
+    return tool.deposition_width(c_alpha, c_beta, psi)
+
+
+def depth_from_widths(widths, plan, reference, scenario) -> Correction | None:
+    """The camera's correction of the planned depth (see the module), or
+    None with too few samples.
+
+    Args:
+      widths: measured width (m) per reference sample, NaN where not found.
+      plan: the path's plan (its ``psi`` and predicted ``d``).
+      reference: the path's reference stroke.
+      scenario: the tool and the planner's width law the plan used.
+    """
+    widths = np.asarray(widths, dtype=float)
+    span = END_WIDTHS * float(np.max(reference.width))
+    per_depth = width_per_depth(
+        plan.psi, scenario.tool, scenario.planner.width_model
+    )
+    keep = (
+        np.isfinite(widths)
+        & (per_depth > 0)
+        & ~excluded_near_features(reference, span)
+    )
+    count = int(keep.sum())
+    if count < MIN_SAMPLES or count < 0.5 * len(widths):
+        return None
+    seen = widths[keep] / per_depth[keep]
+    offset = float(np.median(seen - np.asarray(plan.d, dtype=float)[keep]))
+    return Correction(offset=offset, samples=count)
+
+
+def _world_sharpened_depth(scenario: Scenario) -> float:
+    """The depth (m) the world's pencil is sharpened to."""
+    offset = scenario.world.effects.tip_offset
+    return scenario.tool.d0 + (0.0 if offset is None else offset.offset)
+
+
+def _sharpen_world(this: Scenario, depth: float) -> None:
+    """The world's pencil at ``depth`` (m) whatever ``this.tool.d0`` says."""
+    offset = depth - this.tool.d0
+    this.world.effects.tip_offset = (
+        TipOffset(offset=offset) if offset != 0 else None
+    )
