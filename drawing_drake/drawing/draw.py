@@ -19,8 +19,9 @@ within ``1.5`` widths of them the photograph's end caps and the corner's
 overlap read wrong), and added to the planned depth at the path's end.
 The offset holds what the wear model got wrong so far, and also what the
 width law gets wrong at this tip: the next path is planned to the widths
-the camera would read. Fewer than ``MIN_SAMPLES`` such samples (or under
-half the path) leave the prediction uncorrected.
+the camera would read. Fewer than ``MIN_SAMPLES`` such samples with a
+width, or widths found at fewer than half of them, leave the prediction
+uncorrected.
 
 Re-sharpening (``resharpen_every``): before path k + 1, when k is a
 multiple, the estimate returns to the stated ``tool.d0`` and the simulated
@@ -158,6 +159,7 @@ def draw_drawing(
     correct_every: int = 1,
     resharpen_every: int = 0,
     progress=None,
+    planner=None,
 ) -> Drawing:
     """Draw ``plan``'s paths in order; see the module's docstring.
 
@@ -169,6 +171,10 @@ def draw_drawing(
         open loop).
       resharpen_every: re-sharpen after every this-many paths (0: never).
       progress: called with the ``Drawing`` after each path, or None.
+      planner: ``planner(reference, scenario) -> (Plan, unreachable)``
+        plans a path for ``scenario`` (its ``tool.d0`` the estimated
+        depth); None is the OCP (``plan_stroke``; a reference it cannot
+        reach is planned as the closest stroke, with a warning).
 
     Raises:
       InputError: a bad ``correct_every`` or ``resharpen_every``.
@@ -202,20 +208,9 @@ def draw_drawing(
             this = carry_wear(this, carried)
         else:
             _sharpen_world(this, sharpened)
-        config = copy.deepcopy(scenario.planner)
-        config.on_unreachable = "warn"
         start = time.perf_counter()
-        result = plan_stroke(
-            path.reference,
-            this.tool,
-            this.planning_model,
-            surface=this.surface_map,
-            config=config,
-            sheet=this.paper.size,
-            log_unreachable=False,
-        )
+        planned, unreachable = (planner or plan_path)(path.reference, this)
         planning_time = time.perf_counter() - start
-        unreachable = list(result.stats["unreachable"])
         if unreachable:
             _log.warning(
                 "%s: unreachable with the tip as estimated (d = %.4f mm): "
@@ -228,7 +223,7 @@ def draw_drawing(
         try:
             run = draw_stroke(
                 this,
-                result.plan,
+                planned,
                 path.reference,
                 H_paper_from_image=H,
                 lens=lens,
@@ -240,7 +235,6 @@ def draw_drawing(
                 write_run(stop.run.log, directory / name)
             raise
         write_run(run.log, directory / name)
-        planned = result.plan
         correction = None
         if correct_every and k % correct_every == 0:
             correction = depth_from_widths(
@@ -284,6 +278,23 @@ def draw_drawing(
     return drawing
 
 
+def plan_path(reference, scenario):
+    """(the OCP's plan of ``reference`` for ``scenario``, why it is
+    unreachable): the closest stroke when it cannot be reached."""
+    config = copy.deepcopy(scenario.planner)
+    config.on_unreachable = "warn"
+    result = plan_stroke(
+        reference,
+        scenario.tool,
+        scenario.planning_model,
+        surface=scenario.surface_map,
+        config=config,
+        sheet=scenario.paper.size,
+        log_unreachable=False,
+    )
+    return result.plan, list(result.stats["unreachable"])
+
+
 def width_per_depth(psi, tool_config, width_model: str):
     """The planning model's width (m) per metre of tip depth at ``psi``
     (rad): the width law at d = 1, since both ellipse axes scale with d."""
@@ -309,13 +320,10 @@ def depth_from_widths(widths, plan, reference, scenario) -> Correction | None:
     per_depth = width_per_depth(
         plan.psi, scenario.tool, scenario.planner.width_model
     )
-    keep = (
-        np.isfinite(widths)
-        & (per_depth > 0)
-        & ~excluded_near_features(reference, span)
-    )
+    inside = (per_depth > 0) & ~excluded_near_features(reference, span)
+    keep = inside & np.isfinite(widths)
     count = int(keep.sum())
-    if count < MIN_SAMPLES or count < 0.5 * len(widths):
+    if count < MIN_SAMPLES or count < 0.5 * int(inside.sum()):
         return None
     seen = widths[keep] / per_depth[keep]
     offset = float(np.median(seen - np.asarray(plan.d, dtype=float)[keep]))
