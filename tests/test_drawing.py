@@ -415,6 +415,27 @@ def test_the_depth_the_camera_saw_is_recovered_from_widths(gamma50):
     assert depth_from_widths(widths, plan, reference, gamma50) is None
 
 
+def test_a_tight_curve_corrects_nothing(gamma50):
+    # A 3 mm radius is under 10 widths of 1 mm: the width law (a straight
+    # path's) is not trusted there; a 12 mm one is.
+    from drawing_drake.drawing.draw import depth_from_widths
+    from drawing_drake.planning.ocp import plan_stroke
+    from drawing_drake.stroke import arc_stroke
+
+    for radius, corrects in ((3e-3, False), (12e-3, True)):
+        reference = arc_stroke(radius=radius, sweep=math.pi, width=1.0e-3)
+        plan = plan_stroke(
+            reference,
+            gamma50.tool,
+            gamma50.planning_model,
+            config=gamma50.planner,
+        ).plan
+        found = depth_from_widths(plan.width, plan, reference, gamma50)
+        assert (found is not None) == corrects
+        if corrects:
+            assert found.offset == pytest.approx(0.0, abs=1e-12)
+
+
 # --- Drawing on the simulated station ----------------------------------------
 
 #: The world wears 30 % faster than the planning model believes (0.78e-3

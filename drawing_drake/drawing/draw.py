@@ -16,7 +16,9 @@ the camera saw, ``w_i / W(1, psi_i)``. Its offset from the planned depth,
 ``w_i / W(1, psi_i) - plan.d_i``, is taken as the median over the samples
 with a width, away from the path's ends and corners (as the learning does:
 within ``1.5`` widths of them the photograph's end caps and the corner's
-overlap read wrong), and added to the planned depth at the path's end.
+overlap read wrong) and where the path curves tighter than ``10`` widths
+of radius (the width law is a straight path's), and added to the planned
+depth at the path's end.
 The offset holds what the wear model got wrong so far, and also what the
 width law gets wrong at this tip: the next path is planned to the widths
 the camera would read. Fewer than ``MIN_SAMPLES`` such samples with a
@@ -61,6 +63,11 @@ MIN_SAMPLES = 10
 #: Samples within this many of the path's widest widths (m of arc) of an
 #: end or corner are left out of the correction.
 END_WIDTHS = 1.5
+#: So are samples where the path curves tighter than this many widest
+#: widths of radius: the width law is a straight path's, and across a
+#: tight curve the photograph reads wide (15 % at a 3 mm radius, 1 mm
+#: wide, in scripts/bench_drawing.py).
+CURVE_WIDTHS = 10.0
 
 
 @dc.dataclass(frozen=True)
@@ -320,7 +327,11 @@ def depth_from_widths(widths, plan, reference, scenario) -> Correction | None:
     per_depth = width_per_depth(
         plan.psi, scenario.tool, scenario.planner.width_model
     )
-    inside = (per_depth > 0) & ~excluded_near_features(reference, span)
+    inside = (
+        (per_depth > 0)
+        & ~excluded_near_features(reference, span)
+        & (_curvature(reference) * CURVE_WIDTHS * np.max(reference.width) < 1)
+    )
     keep = inside & np.isfinite(widths)
     count = int(keep.sum())
     if count < MIN_SAMPLES or count < 0.5 * int(inside.sum()):
@@ -328,6 +339,15 @@ def depth_from_widths(widths, plan, reference, scenario) -> Correction | None:
     seen = widths[keep] / per_depth[keep]
     offset = float(np.median(seen - np.asarray(plan.d, dtype=float)[keep]))
     return Correction(offset=offset, samples=count)
+
+
+def _curvature(reference) -> np.ndarray:
+    """|d heading / d arc| (1/m) of the reference at each sample."""
+    heading = np.unwrap(reference.tangent_headings())
+    arc = np.concatenate(
+        [[0.0], np.cumsum(np.hypot(np.diff(reference.x), np.diff(reference.y)))]
+    )
+    return np.abs(np.gradient(heading, arc))
 
 
 def _world_sharpened_depth(scenario: Scenario) -> float:
