@@ -68,9 +68,11 @@ def effect_sentence(effect: dict, arm: dict | None = None) -> str:
             parts.append(
                 f"wear grows as force to the power {p['force_exponent']:.2f}"
             )
-        if abs(p["speed_coefficient"]) > 0.5:
+        if abs(p["speed_exponent"]) > 0.05:
+            grows = "as" if parts else "wear grows as"
             parts.append(
-                f"{p['speed_coefficient']:.2g} s/m of extra wear per m/s"
+                f"{grows} speed to the power {p['speed_exponent']:.2f} (K_d at "
+                f"{catalog.REFERENCE_SPEED * 1e3:g} mm/s)"
             )
         detail = " and ".join(parts) or "the wear is not linear in force"
         return (

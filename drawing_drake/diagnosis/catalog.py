@@ -115,11 +115,11 @@ CATALOG = (
     Effect(
         "wear_law",
         "width",
-        ("force_exponent", "speed_coefficient"),
+        ("force_exponent", "speed_exponent"),
         (1.0, 0.0),
-        (0.2, -20.0),
-        (4.0, 200.0),
-        (0.1, 1.0),
+        (0.2, -1.0),
+        (4.0, 3.0),
+        (0.1, 0.1),
     ),
     Effect(
         "tip_offset",
@@ -266,21 +266,31 @@ def predict_force(
     return world.normal_force(penetration, theta, theta0, nonlinearity)
 
 
-def wear_increments(run, *, force_exponent=1.0, speed_coefficient=0.0):
-    """Depth gained per unit K_d over each sample step (m N): the world's
-    wear law at the measured path and ``width_force`` (a law in a power of
-    the raw force, on a sensor's noise, would wear by the noise's own mean
-    power: a UR5e's 1.8 N on 2.5 N)."""
+#: The speed the wear law's speed term is relative to (m/s): the paper's
+#: 25 mm/s, so K_d keeps its meaning at the paper's speed.
+REFERENCE_SPEED = 0.025
+#: Slower steps count as this fraction of it (a stop would wear nothing,
+#: or, with a negative exponent, without bound).
+MIN_SPEED_FRACTION = 0.05
+
+
+def wear_increments(run, *, force_exponent=1.0, speed_exponent=0.0):
+    """Depth gained per unit K_d over each sample step (m N): K_d F^n
+    (v / ``REFERENCE_SPEED``)^q |dxy| at the measured path and
+    ``width_force`` (a law in a power of the raw force, on a sensor's
+    noise, would wear by the noise's own mean power: a UR5e's 1.8 N on
+    2.5 N). Not the world's own speed term (1 + c v), which cannot wear in
+    proportion to the speed: the power law covers both, to first order
+    about the reference."""
     step = np.linalg.norm(np.diff(run.measured[:, :2], axis=0), axis=1)
     force = np.maximum(width_force(run)[:-1], 0.0)
-    speed = step / run.dt
-    # A negative speed coefficient (wear easing with speed) is allowed in
-    # the fit; the law's own range check does not know it.
-    per_speed = 1.0 + speed_coefficient * speed
     increment = tool.wear_step(
         0.0, force, step, 1.0, force_exponent=force_exponent
     )
-    return np.concatenate([[0.0], np.cumsum(increment * per_speed)])
+    if speed_exponent != 0.0:
+        speed = np.maximum(step / run.dt / REFERENCE_SPEED, MIN_SPEED_FRACTION)
+        increment = increment * speed**speed_exponent
+    return np.concatenate([[0.0], np.cumsum(increment)])
 
 
 def predict_width(
@@ -289,7 +299,7 @@ def predict_width(
     *,
     offset=0.0,
     force_exponent=1.0,
-    speed_coefficient=0.0,
+    speed_exponent=0.0,
     width_bias=0.0,
     width_scale=0.0,
     per_newton=0.0,
@@ -312,7 +322,7 @@ def predict_width(
         * wear_increments(
             run,
             force_exponent=force_exponent,
-            speed_coefficient=speed_coefficient,
+            speed_exponent=speed_exponent,
         )
     )
     d = np.maximum(d, 1e-6)

@@ -115,7 +115,7 @@ def residual(fit: StageFit, run, replay=None) -> np.ndarray:
         v["K_d"],
         offset=get("tip_offset", "offset", 0.0),
         force_exponent=get("wear_law", "force_exponent", 1.0),
-        speed_coefficient=get("wear_law", "speed_coefficient", 0.0),
+        speed_exponent=get("wear_law", "speed_exponent", 0.0),
         width_bias=get("camera_bias", "width_bias", 0.0),
         width_scale=get("camera_bias", "width_scale", 0.0),
         per_newton=get("graphite_spread", "per_newton", 0.0),
