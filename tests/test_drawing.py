@@ -391,7 +391,7 @@ def test_the_depth_the_camera_saw_is_recovered_from_widths(gamma50):
     # Widths drawn by a tip 40 um deeper than planned, at the planned psi:
     # the correction's offset is the 40 um, whatever the samples lost at
     # the ends; too few widths correct nothing.
-    from drawing_drake.drawing.draw import depth_from_widths
+    from drawing_drake.drawing.correct import depth_from_widths
     from drawing_drake.planning.ocp import plan_stroke
     from drawing_drake.stroke import line_stroke
     from drawing_drake.tool import ellipse_axes, swept_width
@@ -418,7 +418,7 @@ def test_the_depth_the_camera_saw_is_recovered_from_widths(gamma50):
 def test_a_tight_curve_corrects_nothing(gamma50):
     # A 3 mm radius is under 10 widths of 1 mm: the width law (a straight
     # path's) is not trusted there; a 12 mm one is.
-    from drawing_drake.drawing.draw import depth_from_widths
+    from drawing_drake.drawing.correct import depth_from_widths
     from drawing_drake.planning.ocp import plan_stroke
     from drawing_drake.stroke import arc_stroke
 

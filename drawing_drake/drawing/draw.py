@@ -9,21 +9,13 @@ world's pencil carries its wear to the next path (``run.carry_wear``).
 
 The estimate of the depth d after a path is the planner's prediction
 (``plan.d[-1]``: ``d += K_d F |dxy|`` at the planned force), corrected by
-the camera after every ``correct_every``-th path (``depth_from_widths``).
-The planning model's width law is linear in d at a fixed psi (both ellipse
-axes are), so each measured width w_i at the planned psi_i gives the depth
-the camera saw, ``w_i / W(1, psi_i)``. Its offset from the planned depth,
-``w_i / W(1, psi_i) - plan.d_i``, is taken as the median over the samples
-with a width, away from the path's ends and corners (as the learning does:
-within ``1.5`` widths of them the photograph's end caps and the corner's
-overlap read wrong) and where the path curves tighter than ``10`` widths
-of radius (the width law is a straight path's), and added to the planned
-depth at the path's end.
+the camera after every ``correct_every``-th path: the median offset of
+the depth the camera saw from the planned one over the samples where the
+width law holds (``correct.depth_from_widths``; ``correct.py`` says which
+samples, and the ``CorrectionRules``: a limited step, a re-fitted K_d).
 The offset holds what the wear model got wrong so far, and also what the
 width law gets wrong at this tip: the next path is planned to the widths
-the camera would read. Fewer than ``MIN_SAMPLES`` such samples with a
-width, or widths found at fewer than half of them, leave the prediction
-uncorrected.
+the camera would read.
 
 Re-sharpening (``resharpen_every``): before path k + 1, when k is a
 multiple, the estimate returns to the stated ``tool.d0`` and the simulated
@@ -38,13 +30,16 @@ import time
 
 import numpy as np
 
-from drawing_drake import tool
+from drawing_drake.drawing.correct import (
+    Correction,
+    CorrectionRules,
+    WearFit,
+    depth_from_widths,
+    limited,
+)
 from drawing_drake.drawing.plan import DrawingPlan, PlannedPath
 from drawing_drake.errors import InputError
-from drawing_drake.measurement.raster import (
-    error_metric,
-    excluded_near_features,
-)
+from drawing_drake.measurement.raster import error_metric
 from drawing_drake.planning.ocp import plan_stroke
 from drawing_drake.run import (
     RunStopped,
@@ -57,30 +52,6 @@ from drawing_drake.scenario import Scenario, Ur5eRtdeDriver
 from drawing_drake.world import TipOffset
 
 _log = logging.getLogger(__name__)
-
-#: A correction needs this many samples with a width away from the ends.
-MIN_SAMPLES = 10
-#: Samples within this many of the path's widest widths (m of arc) of an
-#: end or corner are left out of the correction.
-END_WIDTHS = 1.5
-#: So are samples where the path curves tighter than this many widest
-#: widths of radius: the width law is a straight path's, and across a
-#: tight curve the photograph reads wide (15 % at a 3 mm radius, 1 mm
-#: wide, in scripts/bench_drawing.py).
-CURVE_WIDTHS = 10.0
-
-
-@dc.dataclass(frozen=True)
-class Correction:
-    """The camera's correction of the tip depth after a path.
-
-    Attributes:
-      offset: median of (the depth the camera saw - the planned depth) (m).
-      samples: samples the median is over.
-    """
-
-    offset: float
-    samples: int
 
 
 @dc.dataclass
@@ -99,6 +70,8 @@ class DrawnPath:
       world: [before, after] the simulated world's tip depth (m; the
         world's tip at the first and last plan sample), None on hardware.
       correction: the camera's, or None (not due, or too few samples).
+      wear_rate: the K_d (1/N) the path was planned with (the planning
+        model's, or the re-fitted one).
       metric: the width error (``raster.error_metric``) against the
         reference.
       widths: the measured widths (m) per reference sample, NaN where
@@ -118,6 +91,7 @@ class DrawnPath:
     estimated: tuple[float, float]
     world: tuple[float, float] | None
     correction: Correction | None
+    wear_rate: float
     metric: dict
     widths: np.ndarray
     planning_time: float
@@ -135,7 +109,7 @@ class Drawing:
     Attributes:
       sheet: the darkest-pixel composite of the runs' photographs (uint8
         rows x cols x 3, as ``canvas.png``), None before the first run.
-      correct_every, resharpen_every: as ``draw_drawing``'s.
+      correct_every, resharpen_every, rules: as ``draw_drawing``'s.
       source: ``sim`` or ``hardware``.
     """
 
@@ -145,6 +119,7 @@ class Drawing:
     correct_every: int
     resharpen_every: int
     source: str
+    rules: CorrectionRules = CorrectionRules()
 
 
 def check_every(value, option: str, what: str) -> int:
@@ -167,6 +142,7 @@ def draw_drawing(
     resharpen_every: int = 0,
     progress=None,
     planner=None,
+    rules: CorrectionRules | None = None,
 ) -> Drawing:
     """Draw ``plan``'s paths in order; see the module's docstring.
 
@@ -178,6 +154,8 @@ def draw_drawing(
         open loop).
       resharpen_every: re-sharpen after every this-many paths (0: never).
       progress: called with the ``Drawing`` after each path, or None.
+      rules: how the corrections act (``correct.CorrectionRules``; None:
+        its defaults).
       planner: ``planner(reference, scenario) -> (Plan, unreachable)``
         plans a path for ``scenario`` (its ``tool.d0`` the estimated
         depth); None is the OCP (``plan_stroke``; a reference it cannot
@@ -199,7 +177,10 @@ def draw_drawing(
         correct_every=correct_every,
         resharpen_every=resharpen_every,
         source="hardware" if hardware else "sim",
+        rules=rules or CorrectionRules(),
     )
+    rules = drawing.rules
+    fit = WearFit(K_d=float(scenario.planning_model.K_d))
     estimate = float(scenario.tool.d0)
     carried = None
     for k, (path, name) in enumerate(zip(plan.paths, run_dirs, strict=True), 1):
@@ -209,8 +190,12 @@ def draw_drawing(
                 "re-sharpen the pencil before path %d (%s)", k, path.label
             )
             estimate, carried = float(scenario.tool.d0), None
+            fit.sharpened()
         this = copy.deepcopy(scenario)
         this.tool.d0 = estimate
+        if rules.refit_wear:
+            this.planning_model.K_d = fit.K_d
+        wear_rate = float(this.planning_model.K_d)
         if carried is not None:
             this = carry_wear(this, carried)
         else:
@@ -249,7 +234,12 @@ def draw_drawing(
             )
         after = float(planned.d[-1])
         if correction is not None:
-            after = max(after + correction.offset, 0.0)
+            correction = limited(correction, rules.max_step)
+            after = max(after + correction.applied, 0.0)
+        fit.path(
+            _planned_work(planned, estimate, wear_rate),
+            None if correction is None else after,
+        )
         world = None
         if run.world_tip_depth is not None:
             world = (float(run.true_tip_state[0, 0]), run.world_tip_depth)
@@ -264,6 +254,7 @@ def draw_drawing(
                 estimated=(estimate, after),
                 world=world,
                 correction=correction,
+                wear_rate=wear_rate,
                 metric=error_metric(widths, path.reference.width),
                 widths=widths,
                 planning_time=planning_time,
@@ -302,52 +293,12 @@ def plan_path(reference, scenario):
     return result.plan, list(result.stats["unreachable"])
 
 
-def width_per_depth(psi, tool_config, width_model: str):
-    """The planning model's width (m) per metre of tip depth at ``psi``
-    (rad): the width law at d = 1, since both ellipse axes scale with d."""
-    c_alpha, c_beta = tool.ellipse_axes(1.0, tool_config.m, tool_config.gamma)
-    psi = np.abs(np.asarray(psi, dtype=float))
-    if width_model == "swept":
-        return tool.swept_width(c_alpha, c_beta, psi)
-    return tool.deposition_width(c_alpha, c_beta, psi)
-
-
-def depth_from_widths(widths, plan, reference, scenario) -> Correction | None:
-    """The camera's correction of the planned depth (see the module), or
-    None with too few samples.
-
-    Args:
-      widths: measured width (m) per reference sample, NaN where not found.
-      plan: the path's plan (its ``psi`` and predicted ``d``).
-      reference: the path's reference stroke.
-      scenario: the tool and the planner's width law the plan used.
-    """
-    widths = np.asarray(widths, dtype=float)
-    span = END_WIDTHS * float(np.max(reference.width))
-    per_depth = width_per_depth(
-        plan.psi, scenario.tool, scenario.planner.width_model
-    )
-    inside = (
-        (per_depth > 0)
-        & ~excluded_near_features(reference, span)
-        & (_curvature(reference) * CURVE_WIDTHS * np.max(reference.width) < 1)
-    )
-    keep = inside & np.isfinite(widths)
-    count = int(keep.sum())
-    if count < MIN_SAMPLES or count < 0.5 * int(inside.sum()):
-        return None
-    seen = widths[keep] / per_depth[keep]
-    offset = float(np.median(seen - np.asarray(plan.d, dtype=float)[keep]))
-    return Correction(offset=offset, samples=count)
-
-
-def _curvature(reference) -> np.ndarray:
-    """|d heading / d arc| (1/m) of the reference at each sample."""
-    heading = np.unwrap(reference.tangent_headings())
-    arc = np.concatenate(
-        [[0.0], np.cumsum(np.hypot(np.diff(reference.x), np.diff(reference.y)))]
-    )
-    return np.abs(np.gradient(heading, arc))
+def _planned_work(planned, start: float, wear_rate: float) -> float:
+    """The plan's work sum F |dxy| (N m): its predicted wear from
+    ``start`` (m) over the K_d it was planned with."""
+    if wear_rate <= 0:
+        return 0.0
+    return max(float(planned.d[-1]) - start, 0.0) / wear_rate
 
 
 def _world_sharpened_depth(scenario: Scenario) -> float:

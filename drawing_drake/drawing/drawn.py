@@ -100,6 +100,8 @@ def drawing_document(
         "source": drawing.source,
         "correct_every": drawing.correct_every,
         "resharpen_every": drawing.resharpen_every,
+        "max_step": drawing.rules.max_step,
+        "refit_wear": drawing.rules.refit_wear,
         "paths": len(drawing.paths),
         "resharpened_before": [p.order for p in drawing.paths if p.resharpened],
         "width_error": _none(drawing_error(drawing)),
@@ -125,7 +127,12 @@ def _drawn_entry(drawn: DrawnPath) -> dict:
         },
         "correction": None
         if correction is None
-        else {"offset": correction.offset, "samples": correction.samples},
+        else {
+            "offset": correction.offset,
+            "applied": correction.applied,
+            "samples": correction.samples,
+        },
+        "wear_rate": float(drawn.wear_rate),
         "width_error": _none(metric["mae_m"]),
         "widths_found": [metric["samples_measured"], metric["samples"]],
         "planning_time": float(drawn.planning_time),
