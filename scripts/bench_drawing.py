@@ -66,7 +66,7 @@ from drawing_drake.scenario import LoadScenario  # noqa: E402
 
 WORLD = (
     "{{world: {{K_d: 0.78e-3}}, planner: {{nominal_force: {force}, "
-    "max_force: {max_force}}}}}, "
+    "max_force: {max_force}}}, "
     "motion: {{approach_time: 0.5, touch_down_time: 0.3, "
     "lift_off_time: 0.2}}}}"
 )
