@@ -306,6 +306,19 @@ def test_the_tip_wears_path_after_path(tmp_path, gamma50):
     assert second.drawable[1] > first.drawable[1]
 
 
+def test_the_plan_re_sharpens_where_the_drawing_will(tmp_path, gamma50):
+    body = "".join(line(50, 50 + 10 * k, 100, 50 + 10 * k) for k in range(3))
+    plan = plan_drawing(
+        read_svg(svg(tmp_path, body)), gamma50, resharpen_every=2
+    )
+    wear = 0.6e-3 * 1.5 * 0.05
+    depths = [d for p in plan.paths for d in p.depth]
+    d0 = 1.8e-3
+    assert depths == pytest.approx(
+        [d0, d0 + wear, d0 + wear, d0 + 2 * wear, d0, d0 + wear]
+    )
+
+
 # --- The command -------------------------------------------------------------
 
 

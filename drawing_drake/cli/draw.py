@@ -122,6 +122,7 @@ def run(args) -> int:
             dt=args.dt,
             offset=args.offset,
             fit=args.fit,
+            resharpen_every=args.resharpen_every,
         )
         name = None if args.scenario is None else str(args.scenario)
         if args.dry_run:

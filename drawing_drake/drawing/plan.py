@@ -120,8 +120,13 @@ def plan_drawing(
     dt: float = 0.008,
     offset=None,
     fit: float | None = None,
+    resharpen_every: int = 0,
 ) -> DrawingPlan:
     """Place, order and check ``drawing`` for ``scenario``'s pencil.
+
+    With ``resharpen_every`` K > 0 the pencil is re-sharpened after every
+    K paths, as ``draw --resharpen-every`` draws it: the predicted depth
+    returns to ``tool.d0`` before path K + 1, 2K + 1, ...
 
     Raises:
       InputError: the first path refused (see the module's docstring),
@@ -150,7 +155,9 @@ def plan_drawing(
     depth = float(scenario.tool.d0)
     planned = []
     previous_end = None
-    for visit in visits:
+    for k, visit in enumerate(visits):
+        if resharpen_every and k and k % resharpen_every == 0:
+            depth = float(scenario.tool.d0)
         path = oriented(placed[visit.index], visit)
         reference = sample(path, speed, dt)
         after = _check_path(path.label, reference, depth, force, scenario)
