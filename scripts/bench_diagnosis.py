@@ -289,7 +289,7 @@ def main() -> int:
             args.jobs,
         )
     if args.sensitivity:
-        _sensitivity(root / "sensitivity", args.jobs)
+        _sensitivity(root / "sensitivity", args.jobs, wanted)
     return 0
 
 
@@ -403,9 +403,10 @@ def named_on_signal(truth, per_signal) -> bool:
 SENSITIVITY_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
 
 
-def _sensitivity(root, jobs) -> None:
-    """Each single lab-world effect at several magnitudes, at the UR5e's
-    noise: the smallest factor of the case's magnitude still named."""
+def _sensitivity(root, jobs, wanted=None) -> None:
+    """Each single lab-world effect (of ``wanted`` labels, None for all) at
+    several magnitudes, at the UR5e's noise: the smallest factor of the
+    case's magnitude still named."""
     print("\n=== sensitivity: lab world, UR5e sensor ===")
     print(
         f"{'case':18} {'truth':20} "
@@ -418,6 +419,8 @@ def _sensitivity(root, jobs) -> None:
         if c[1] not in ("none", "unexplained") and "+" not in c[1]
     ]
     for seed, (label, truth, spec) in enumerate(singles):
+        if wanted is not None and label not in wanted:
+            continue
         marks, smallest = [], None
         for factor in SENSITIVITY_FACTORS:
             directory = root / f"{label.replace(' ', '_')}_x{factor:g}"

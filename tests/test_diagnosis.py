@@ -377,6 +377,45 @@ def test_the_gap_keeps_the_noise_own_scatter_out():
     assert np.mean(slow_gaps) == pytest.approx(0.020, rel=0.05)
 
 
+@pytest.mark.parametrize(
+    "kind, parameter", [("ar1", 0.0), ("ar1", 0.5), ("profiles", 7)]
+)
+def test_noise_white_or_correlated_is_no_ripple(kind, parameter):
+    # Noise correlated over up to about 7 samples (1.4 mm at the paper's
+    # sampling) stays under the ratio; its part finer than the window is
+    # under its own SD.
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        if kind == "ar1":
+            runs = [_ar1(rng, 400, parameter, 5e-6) for _ in range(6)]
+        else:
+            runs = [
+                _averaged_profiles(rng, 400, parameter, 5e-6)
+                for _ in range(6)
+            ]
+        ripple = gap.ripple([gap.summarise(r) for r in runs], 5e-6)
+        assert ripple["ratio"] < gap.RIPPLE_RATIO
+        assert ripple["rms"] < 0.8 * 5e-6
+        assert not ripple["counts"]
+
+
+def test_a_ripple_finer_than_the_window_is_told_from_noise():
+    # A paper's grain: +-15 um every 30 samples (6 mm at 0.2 mm a sample),
+    # which the 25-sample window all but cancels, under 5 um of correlated
+    # noise.
+    rng = np.random.default_rng(8)
+    k = np.arange(400)
+    grain = 15e-6 * np.sin(2 * math.pi * k / 30)
+    runs = [_ar1(rng, len(k), 0.5, 5e-6) + grain for _ in range(6)]
+    stats = [gap.summarise(r) for r in runs]
+    assert not gap.judge(gap.pooled(stats), 7e-6)["significant"]
+    ripple = gap.ripple(stats, 7e-6)
+    assert ripple["ratio"] > 2 * gap.RIPPLE_RATIO
+    assert ripple["rms"] == pytest.approx(15e-6 / math.sqrt(2), rel=0.25)
+    assert ripple["counts"]
+    assert not gap.ripple(stats, 12e-6)["counts"]
+
+
 def test_tolerances_default_to_the_drawing_and_can_be_overridden():
     from drawing_drake.diagnosis.diagnose import resolve_tolerances
 

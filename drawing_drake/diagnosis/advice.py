@@ -258,6 +258,18 @@ def advice(report: dict) -> str:
                 for n in detail["effects"]
             ]
             sentences += _rivals(report, signal, detail)
+        elif detail["reason"] == "ripple":
+            ripple = report["gap"][signal]["ripple"]
+            sentences.append(
+                f"The {signal} signal ripples finer than the gap's window: "
+                f"{_gap_text(signal, ripple['rms'])} RMS that its noise at "
+                f"the finest scale does not account for (the noise over a "
+                f"few millimetres reads {ripple['ratio']:.0f} times the "
+                "noise over less than one). No catalogued effect acts at "
+                "that scale: look for something periodic along the paper "
+                "or the path (the paper's grain, a vibration, the camera's "
+                "pixel grid)."
+            )
         else:
             ranked = [e for e in report["effects"] if e["signal"] == signal]
             best = (

@@ -329,13 +329,16 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
             judged={"detectable": False, "material": False},
             status="not_judged",
             reason="too few runs replayed",
+            ripple={"ratio": nan, "rms": nan, "counts": False},
         )
         return result
     runs, replays, folds = data
     nominal = cross_validate(stage, [], runs, replays, folds)
     before = nominal.pooled()
     judged = gap.judge(before, tolerance)
+    ripple = gap.ripple(nominal.stats, tolerance)
     result.update(
+        ripple=ripple,
         runs=runs,
         replays=replays,
         nominal=nominal,
@@ -348,6 +351,11 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
         reason=judged["reason"],
     )
     if not judged["significant"]:
+        if ripple["counts"]:
+            # No catalogued effect acts finer than the window.
+            result.update(
+                significant=True, status="unexplained", reason="ripple"
+            )
         return result
     if not candidates:
         result["status"] = "unexplained"

@@ -28,6 +28,16 @@ A gap is judged two ways (``judge``):
 A gap is *significant* when it is both. No floor is a constant tuned to
 one set of instruments: a noisy sensor's floor rises with its noise, a
 quiet one's falls.
+
+A *ripple* is systematic structure finer than the window, which the window
+averages away and the noise estimate reads as noise: a laid paper's ribs
+every few millimetres. The noise estimated over blocks of ``FINE_BLOCK``
+samples is then far below the one over ``NOISE_BLOCK`` (white noise, or
+noise correlated over less than a fine block, gives the same estimate at
+both). A ripple counts (``ripple``) when that ratio exceeds
+``RIPPLE_RATIO`` and the residual's part finer than the window, less the
+noise over blocks of ``FINEST_BLOCK`` samples (which a ripple of a few
+millimetres barely enters), is material.
 """
 
 import dataclasses as dc
@@ -88,6 +98,11 @@ class ResidualStats:
       block_sums, block_counts: per block of ``2 WINDOW`` of those
         samples, the sum of |m|^2 - noise_variance / n and how many
         samples: the scatter that sets the gap's standard error.
+      fine_noise_variance, finest_noise_variance: ``noise_variance``
+        estimated over blocks of ``FINE_BLOCK`` and ``FINEST_BLOCK``
+        samples.
+      detail_sum_squares, detail_count: sum of |r - m|^2 (the residual's
+        part finer than the window) and over how many samples.
     """
 
     sum_squares: float
@@ -98,9 +113,13 @@ class ResidualStats:
     smoothed_count: int = 0
     block_sums: tuple = ()
     block_counts: tuple = ()
+    fine_noise_variance: float = 0.0
+    finest_noise_variance: float = 0.0
+    detail_sum_squares: float = 0.0
+    detail_count: int = 0
 
 
-def window_noise_variance(r) -> float:
+def window_noise_variance(r, block: int | None = None) -> float:
     """White-equivalent per-sample noise variance of residual ``r`` ((N,)
     or (N, k), NaN skipped), summed over components.
 
@@ -117,18 +136,31 @@ def window_noise_variance(r) -> float:
     r = np.asarray(r, float)
     if r.ndim == 1:
         r = r[:, None]
-    return float(sum(_column_noise(column) for column in r.T))
+    block = NOISE_BLOCK if block is None else block
+    return float(sum(_column_noise(column, block) for column in r.T))
 
 
 #: Samples per block in the noise estimate: two thirds of a ``WINDOW``.
 NOISE_BLOCK = 16
+#: Samples per block in the fine noise estimate that tells a ripple, and
+#: in the finest, which a ripple's size is measured above.
+FINE_BLOCK = 4
+FINEST_BLOCK = 2
+#: A ripple counts when the noise over ``NOISE_BLOCK`` samples exceeds the
+#: one over ``FINE_BLOCK`` by this factor (variance). Effect-free runs give
+#: 1.2-2.2 on our station's camera and the lab world's; noise averaged over
+#: 7 neighbouring samples up to 9 (``tests/test_diagnosis.py``); a +-30 um,
+#: 6 mm paper grain about 90. Noise correlated over more than about 8
+#: samples (1.6 mm at the paper's sampling) is structure at the ripple's
+#: scale, and reads as one where it is material.
+RIPPLE_RATIO = 12.0
 
 
-def _column_noise(column) -> float:
-    count = len(column) // NOISE_BLOCK
-    blocks = column[: count * NOISE_BLOCK].reshape(count, NOISE_BLOCK)
+def _column_noise(column, block: int) -> float:
+    count = len(column) // block
+    blocks = column[: count * block].reshape(count, block)
     filled = np.isfinite(blocks)
-    enough = filled.sum(axis=1) >= NOISE_BLOCK / 2
+    enough = filled.sum(axis=1) >= block / 2
     means = np.full(count, np.nan)
     means[enough] = np.sum(
         np.where(filled, blocks, 0.0)[enough], axis=1
@@ -136,7 +168,7 @@ def _column_noise(column) -> float:
     second = means[2:] - 2.0 * means[1:-1] + means[:-2]
     second = second[np.isfinite(second)]
     if len(second) >= 5:
-        return NOISE_BLOCK * _robust_variance(second) / 6.0
+        return block * _robust_variance(second) / 6.0
     steps = np.diff(column)
     steps = steps[np.isfinite(steps)]
     return _robust_variance(steps) / 2.0 if len(steps) > 2 else 0.0
@@ -163,6 +195,7 @@ def summarise(residual) -> ResidualStats:
     else:
         share = np.zeros(0)
         excess = np.sum(r[valid] ** 2, axis=1) - noise
+    detail = masked[kept] - smoothed[kept]
     block = 2 * WINDOW
     edges = range(0, len(excess), block)
     return ResidualStats(
@@ -174,6 +207,10 @@ def summarise(residual) -> ResidualStats:
         int(kept.sum()),
         tuple(float(np.sum(excess[i : i + block])) for i in edges),
         tuple(len(excess[i : i + block]) for i in edges),
+        window_noise_variance(masked, FINE_BLOCK),
+        window_noise_variance(masked, FINEST_BLOCK),
+        float(np.nansum(detail**2)),
+        int(np.sum(np.all(np.isfinite(detail), axis=1))),
     )
 
 
@@ -220,6 +257,33 @@ def pooled(stats: list[ResidualStats]) -> dict:
         "mean_square": systematic,
         "standard_error": error,
         "resolvable": math.sqrt(DETECT_Z * error),
+    }
+
+
+def ripple(stats: list[ResidualStats], tolerance: float) -> dict:
+    """Systematic structure finer than the window (module docstring):
+    ``ratio``, the median over runs of the noise over ``NOISE_BLOCK``
+    samples against the one over ``FINE_BLOCK``; ``rms``, what the
+    residual's part finer than the window holds beyond the noise over
+    ``FINEST_BLOCK`` samples;
+    ``counts``, the ratio over ``RIPPLE_RATIO`` and the rms over
+    ``tolerance``."""
+    ratios = [
+        s.noise_variance / s.fine_noise_variance
+        for s in stats
+        if s.fine_noise_variance > 0 and s.detail_count
+    ]
+    count = sum(s.detail_count for s in stats)
+    if not ratios or count == 0:
+        return {"ratio": math.nan, "rms": math.nan, "counts": False}
+    detail = sum(s.detail_sum_squares for s in stats) / count
+    finest = sum(s.finest_noise_variance * s.detail_count for s in stats)
+    rms = math.sqrt(max(detail - finest / count * (1 - 1 / WINDOW), 0.0))
+    ratio = float(np.median(ratios))
+    return {
+        "ratio": ratio,
+        "rms": rms,
+        "counts": bool(ratio > RIPPLE_RATIO and rms > tolerance),
     }
 
 

@@ -34,6 +34,7 @@ def build_report(
             "detectable": s["judged"]["detectable"],
             "material": s["judged"]["material"],
             "significant": s["significant"],
+            "ripple": s["ripple"],
         }
         where_stages.append(
             {"stage": stage, "signal": signal, "significant": s["significant"]}
