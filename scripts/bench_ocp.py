@@ -1,24 +1,30 @@
 #!/usr/bin/env python3
-"""The stroke planner against CasADi + IPOPT (exact Hessian), same problem.
+"""The stroke planner against CasADi + FATROP and + IPOPT, same problem.
 
 For the paper's stroke (right 5 cm at 1.0 mm, down 5 cm at 0.7 mm, 4 s) at
 N = 125, 250, 500, 1000 (dt = 4 s / N), with the default tool (gamma = 50
 deg) and planning model, this solves the condensed OCP of
 ``drawing_drake.planning.ocp_problem`` with
 
-- the project's planner: ``scp`` (Gauss-Newton over Clarabel, in
-  MathematicalProgram); ``--solvers scp snopt ipopt`` adds SNOPT and
-  IPOPT, each solving from the same guess with a 120 s time limit (they
-  take seconds to minutes beyond N = 100: scripts/bench_nlp.py);
-- the peer: the same variables, constraints, cost and initial guess in
-  CasADi, solved by IPOPT with exact Hessians (CasADi is the ``bench``
-  extra: pip install -e '.[bench]');
+- the project's planner (``plan_stroke``, its whole wall time);
+  ``--solvers scp snopt ipopt`` adds SNOPT and IPOPT (one run each, a
+  120 s time limit: they take seconds to minutes beyond N = 100);
+- the peers: the same cost, bounds, wear and initial guess written
+  stage-wise in CasADi SX (state d, z, psi; control the z step and the
+  heading step), solved by FATROP (its manual stage structure) and by
+  IPOPT, both with exact Hessians; IPOPT with ``bound_relax_factor = 0``
+  (FATROP 1.1 has no such option and ends up to ~1e-8 past active
+  bounds, which the ``violation`` column shows).
 
-and prints wall times (best of --repeat), iterations, costs and the ratios.
-Goal: the project within 2x of the peer at N = 500, never a worse optimum
-(a cost above the peer's by more than 1e-6 relative).
+Each of --repeat rounds runs every method once, in turn; the table has
+the median time, the median over rounds of the time over FATROP's in the
+same round (paired), iterations, cost, the cost relative to the best that
+keeps every bound, and the largest bound violation. --json PATH writes it.
+Goal (issue 21): the default planner at most 1.0x FATROP at N = 500 and
+1000, its cost within 1e-8 relative of the best bound-respecting one.
 
-    .venv/bin/python scripts/bench_ocp.py [--repeat 3] [--sizes 125 250 500]
+    .venv/bin/python scripts/bench_ocp.py [--repeat 5] [--sizes 500 1000] \
+        [--json table.json]
 
 With --scale, it instead plans the paper's path at dt = 8 ms, slowed to N
 samples, each size in a fresh process, and prints the planner's wall time
@@ -28,6 +34,7 @@ and the process's peak memory (no peer):
 """
 
 import argparse
+import dataclasses as dc
 import json
 import os
 import platform
@@ -52,8 +59,18 @@ from drawing_drake.stroke import paper_stroke
 MM = 1000.0
 
 
-def casadi_solve(problem):
-    """The condensed OCP in CasADi, IPOPT with exact Hessians."""
+def stagewise_nlp(problem):
+    """The condensed OCP stage-wise in CasADi SX, for FATROP and IPOPT.
+
+    Stage k has the state (d, z, psi) (mm, mm, rad) and, but for the last,
+    the control (dz, h): z's step (mm) and the pencil's heading step (rad),
+    with the planner's chosen branches (``problem.sign``, ``turn``). The
+    same cost, bounds and wear as ``StrokeProblem``; every bound is a
+    constraint row, ordered per stage as FATROP's manual structure wants
+    (the stage's dynamics, then its path rows).
+
+    Returns (nlp, lbg, ubg, equality, structure, guess, unpack).
+    """
     import casadi as ca
 
     c = problem.config
@@ -63,76 +80,149 @@ def casadi_solve(problem):
         problem.model.theta0,
         problem.model.K_d,
     )
-    c_alpha, _ = problem.width_per_depth
-    start = time.perf_counter()
-    z = ca.MX.sym("z_mm", n)
-    psi = ca.MX.sym("psi", n)
-    d = ca.MX.sym("d_mm", n)
-    x = ca.vertcat(z, psi, d)
-    force = theta * (z / MM - problem.z_ref) + theta0
-    # The pencil's heading steps, with the planner's chosen branches.
-    heading = (
-        problem.sign[1:] * psi[1:] - problem.sign[:-1] * psi[:-1] + problem.turn
-    )
-    width = c_alpha * d / MM * ca.cos(psi)
-    cost = dt * (
-        ca.sumsqr((width - problem.reference.width) / c.width_tolerance)
-        + ca.sumsqr((force - c.nominal_force) / c.force_tolerance)
-        + ca.sumsqr(ca.diff(z) / MM / dt / c.z_speed_tolerance)
-        + ca.sumsqr(heading / dt / c.psi_rate_tolerance)
-    )
-    wear = d[1:] - d[:-1] - MM * K_d * problem.step * force[:-1]
-    constraints = ca.vertcat(wear, ca.diff(z), heading)
-    zero = np.zeros(n - 1)
-    z_rate = MM * c.max_z_speed * dt * np.ones(n - 1)
-    psi_rate = c.max_psi_rate * dt * np.ones(n - 1)
-    lower_g = np.concatenate([zero, -z_rate, -psi_rate])
-    upper_g = np.concatenate([zero, z_rate, psi_rate])
-    d0 = MM * problem.tool.d0
+    c_alpha, c_beta = problem.width_per_depth
     low_z, high_z = problem.z_bounds
-    lower_x = np.concatenate(
-        [MM * low_z, np.zeros(n), [d0], -np.inf * np.ones(n - 1)]
+    z_rate = MM * c.max_z_speed * dt
+    psi_rate = c.max_psi_rate * dt
+    psi_max = problem.psi_max
+    sign = np.ones(n) if problem.sign is None else problem.sign
+    turn = np.zeros(n - 1) if problem.turn is None else problem.turn
+    x = [ca.SX.sym(f"x{k}", 3) for k in range(n)]
+    u = [ca.SX.sym(f"u{k}", 2) for k in range(n - 1)]
+    rows, lower, upper = [], [], []
+    cost = 0
+    for k in range(n):
+        d, z, psi = x[k][0], x[k][1], x[k][2]
+        force = theta * (z / MM - problem.z_ref[k]) + theta0
+        if c.width_model == "swept":
+            width = (d / MM) * ca.sqrt(
+                (c_alpha * ca.cos(psi)) ** 2 + (c_beta * ca.sin(psi)) ** 2
+            )
+        else:
+            width = c_alpha * d / MM * ca.cos(psi)
+        cost += ((width - problem.reference.width[k]) / c.width_tolerance) ** 2
+        cost += ((force - c.nominal_force) / c.force_tolerance) ** 2
+        if k < n - 1:
+            step, heading = u[k][0], u[k][1]
+            cost += (step / MM / dt / c.z_speed_tolerance) ** 2
+            cost += (heading / dt / c.psi_rate_tolerance) ** 2
+            after = ca.vertcat(
+                d + MM * K_d * problem.step[k] * force,
+                z + step,
+                sign[k + 1] * (sign[k] * psi + heading - turn[k]),
+            )
+            rows.append(x[k + 1] - after)
+            lower += [0.0] * 3
+            upper += [0.0] * 3
+        if k == 0:
+            rows.append(d)
+            lower.append(MM * problem.tool.d0)
+            upper.append(MM * problem.tool.d0)
+        rows.append(ca.vertcat(z, psi))
+        lower += [MM * low_z[k], 0.0]
+        upper += [MM * high_z[k], psi_max]
+        if k < n - 1:
+            rows.append(u[k])
+            lower += [-z_rate, -psi_rate]
+            upper += [z_rate, psi_rate]
+    variables = []
+    for k in range(n):
+        variables.append(x[k])
+        if k < n - 1:
+            variables.append(u[k])
+    nlp = {"x": ca.vertcat(*variables), "f": dt * cost, "g": ca.vertcat(*rows)}
+    lower, upper = np.array(lower), np.array(upper)
+    structure = {
+        "structure_detection": "manual",
+        "N": n - 1,
+        "nx": [3] * n,
+        "nu": [2] * (n - 1) + [0],
+        "ng": [5] + [4] * (n - 2) + [2],
+        "equality": [bool(v) for v in lower == upper],
+    }
+    z0, psi0 = initial_guess(dc.replace(problem, sign=None, turn=None))
+    _, psi0 = choose_heading_branches(
+        dc.replace(problem, sign=None, turn=None), psi0
     )
-    upper_x = np.concatenate(
-        [
-            MM * high_z,
-            problem.psi_max * np.ones(n),
-            [d0],
-            np.inf * np.ones(n - 1),
-        ]
-    )
-    solver = ca.nlpsol(
-        "ocp",
-        "ipopt",
-        {"x": x, "f": cost, "g": constraints},
-        {
+    guess = np.zeros((n, 5))
+    guess[:, 0] = MM * problem.depth(z0)
+    guess[:, 1] = MM * z0
+    guess[:, 2] = psi0
+    guess[:-1, 3] = np.diff(MM * z0)
+    guess[:-1, 4] = problem.heading_steps(psi0)
+    guess = guess.ravel()[: 5 * n - 2]
+
+    def unpack(v):
+        v = np.concatenate([np.asarray(v).ravel(), [0.0, 0.0]]).reshape(n, 5)
+        return v[:, 1] / MM, v[:, 2]
+
+    return nlp, lower, upper, structure, guess, unpack
+
+
+def casadi_solver(problem, name):
+    """A peer: (solve, build time s); solve() returns its row.
+
+    FATROP with its manual stage structure and exact Hessian; IPOPT with
+    exact Hessian and exact bounds (``bound_relax_factor = 0``). FATROP
+    1.1 (CasADi 3.7) has no option to hold bounds exactly: its rows end
+    up to ~1e-8 past them, reported in the ``violation`` column.
+    """
+    import casadi as ca
+
+    start = time.perf_counter()
+    nlp, lower, upper, structure, guess, unpack = stagewise_nlp(problem)
+    if name == "fatrop":
+        options = {
+            **structure,
+            "fatrop": {"print_level": 0, "tol": 1e-8},
+            "print_time": False,
+        }
+    else:
+        options = {
             "ipopt.print_level": 0,
             "print_time": False,
             "ipopt.tol": 1e-8,
             "ipopt.bound_relax_factor": 0.0,
-        },
-    )
-    z0, psi0 = initial_guess(problem)
-    _, psi0 = choose_heading_branches(problem, psi0)
-    guess = np.concatenate([MM * z0, psi0, MM * problem.depth(z0)])
-    built = time.perf_counter()
-    result = solver(
-        x0=guess, lbx=lower_x, ubx=upper_x, lbg=lower_g, ubg=upper_g
-    )
-    solved = time.perf_counter()
-    stats = solver.stats()
-    v = np.asarray(result["x"]).ravel()
-    z_opt, psi_opt = v[:n] / MM, v[n : 2 * n]
-    return {
-        "time": solved - start,
-        "solve": solved - built,
-        "iterations": stats.get("iter_count", -1),
-        "cost": problem.cost(z_opt, psi_opt),
-        "status": stats.get("return_status", "?"),
-    }
+            "ipopt.honor_original_bounds": "yes",
+        }
+    solver = ca.nlpsol(name, name, nlp, options)
+    built = time.perf_counter() - start
+
+    def solve():
+        begin = time.perf_counter()
+        result = solver(x0=guess, lbg=lower, ubg=upper)
+        elapsed = time.perf_counter() - begin
+        stats = solver.stats()
+        g = np.asarray(result["g"]).ravel()
+        z, psi = unpack(result["x"])
+        return {
+            "time": elapsed,
+            "iterations": int(stats.get("iter_count", -1)),
+            "cost": problem.cost(z, psi),
+            "violation": float(max(np.max(lower - g), np.max(g - upper))),
+            "status": str(stats.get("return_status", "?")),
+        }
+
+    return solve, built
 
 
-def project_solve(reference, solver):
+def violation(problem, z, psi) -> float:
+    """The largest bound or rate excess of (z m, psi rad), in the program's
+    units (mm, rad); <= 0 when every bound holds."""
+    c = problem.config
+    low, high = problem.z_bounds
+    excess = [
+        MM * (low - z),
+        MM * (z - high),
+        -psi,
+        psi - problem.psi_max,
+        MM * (np.abs(np.diff(z)) - c.max_z_speed * problem.dt),
+        np.abs(problem.heading_steps(psi)) - c.max_psi_rate * problem.dt,
+    ]
+    return float(max(np.max(e) for e in excess))
+
+
+def project_solve(reference, solver, problem):
     start = time.perf_counter()
     try:
         result = plan_stroke(
@@ -146,20 +236,19 @@ def project_solve(reference, solver):
             "time": time.perf_counter() - start,
             "iterations": -1,
             "cost": float("nan"),
+            "violation": float("nan"),
             "status": f"failed: {str(error)[:60]}",
         }
+    elapsed = time.perf_counter() - start
     stats = result.stats
+    z, psi = result.plan.z, np.abs(result.plan.psi)
     return {
-        "time": time.perf_counter() - start,
+        "time": elapsed,
         "iterations": stats["iterations"],
         "cost": stats["cost"],
+        "violation": violation(problem, z, psi),
         "status": stats["status"],
     }
-
-
-def best_of(function, repeat):
-    runs = [function() for _ in range(repeat)]
-    return min(runs, key=lambda r: r["time"])
 
 
 def scale_one(size: int) -> dict:
@@ -195,9 +284,67 @@ def scale(sizes) -> int:
     return 0
 
 
+def compare(size: int, solvers, repeat: int) -> list[dict]:
+    """One row per method at ``size`` steps: times of ``repeat``
+    interleaved runs (each round runs every method once, in turn), and
+    the ratio to FATROP's time per round (paired)."""
+    reference = paper_stroke(dt=4.0 / size)
+    problem = make_problem(
+        reference,
+        ToolConfig(),
+        PlanningModelConfig(),
+        SurfaceMap(),
+        PlannerConfig(),
+    )
+    problem, _ = choose_heading_branches(problem, initial_guess(problem)[1])
+    methods, built = {}, {}
+    for name in ("fatrop", "ipopt"):
+        methods[f"casadi+{name}"], built[f"casadi+{name}"] = casadi_solver(
+            problem, name
+        )
+    for solver in solvers:
+        methods[f"drake {solver}"] = lambda s=solver: project_solve(
+            reference, s, problem
+        )
+    runs = {name: [] for name in methods}
+    for _ in range(repeat):
+        for name, solve in methods.items():
+            slow = name in ("drake snopt", "drake ipopt")
+            if slow and runs[name]:
+                continue  # SNOPT and IPOPT take minutes: one run each.
+            runs[name].append(solve())
+    fatrop = [r["time"] for r in runs["casadi+fatrop"]]
+    rows = []
+    for name, found in runs.items():
+        times = [r["time"] for r in found]
+        ratios = [t / f for t, f in zip(times, fatrop, strict=False)]
+        last = found[-1]
+        rows.append(
+            {
+                "N": size,
+                "method": name,
+                "times_s": times,
+                "median_s": float(np.median(times)),
+                "build_s": built.get(name, 0.0),
+                "ratio_to_fatrop": float(np.median(ratios)),
+                "cost": last["cost"],
+                "violation": last["violation"],
+                "iterations": last["iterations"],
+                "status": last["status"],
+            }
+        )
+    # The best optimum that keeps every bound (a violation of at most
+    # 1e-12, round-off): what each cost is compared with.
+    feasible = [r["cost"] for r in rows if r["violation"] <= 1e-12]
+    best = min(feasible) if feasible else float("nan")
+    for row in rows:
+        row["cost_vs_best"] = (row["cost"] - best) / best
+    return rows
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument(
         "--scale", action="store_true", help="time and memory against N"
     )
@@ -206,58 +353,44 @@ def main() -> int:
         "--sizes", type=int, nargs="+", default=[125, 250, 500, 1000]
     )
     parser.add_argument("--solvers", nargs="+", default=["scp"])
+    parser.add_argument("--json", help="write the table to this file")
     args = parser.parse_args()
     if args.scale_one:
         print(json.dumps(scale_one(args.scale_one)))
         return 0
     if args.scale:
         return scale(args.sizes)
-    print(
-        f"machine: {platform.machine()}, {os.cpu_count()} cores, "
+    machine = (
+        f"{platform.machine()}, {os.cpu_count()} cores, "
         f"{platform.python_implementation()} {platform.python_version()}"
     )
+    print(f"machine: {machine}")
     header = (
-        f"{'N':>5} {'method':<16} {'time s':>8} {'iters':>6} {'cost':>14} "
-        f"{'x peer':>7} {'cost vs peer':>13}  status"
+        f"{'N':>5} {'method':<14} {'median s':>9} {'x fatrop':>8} "
+        f"{'iters':>5} {'cost':>13} {'vs best':>9} {'violation':>9}  status"
     )
     print(header)
     print("-" * len(header))
+    table = []
     for size in args.sizes:
-        reference = paper_stroke(dt=4.0 / size)
-        problem = make_problem(
-            reference,
-            ToolConfig(),
-            PlanningModelConfig(),
-            SurfaceMap(),
-            PlannerConfig(),
-        )
-        problem, _ = choose_heading_branches(problem, initial_guess(problem)[1])
-        peer = best_of(lambda p=problem: casadi_solve(p), args.repeat)
-        rows = [("casadi+ipopt", peer)]
-        for solver in args.solvers:
-            repeat = args.repeat if solver == "scp" else 1
-            rows.append(
-                (
-                    f"drake {solver}",
-                    best_of(
-                        lambda s=solver, r=reference: project_solve(r, s),
-                        repeat,
-                    ),
-                )
-            )
-        for name, row in rows:
-            ratio = row["time"] / peer["time"]
-            relative = (row["cost"] - peer["cost"]) / peer["cost"]
-            iterations = row["iterations"]
+        for row in compare(size, args.solvers, args.repeat):
+            table.append(row)
             print(
-                f"{size:>5} {name:<16} {row['time']:8.3f} {iterations:>6} "
-                f"{row['cost']:14.8f} {ratio:7.2f} {relative:+13.2e}  "
-                f"{row['status']}"
+                f"{size:>5} {row['method']:<14} {row['median_s']:9.4f} "
+                f"{row['ratio_to_fatrop']:8.2f} {row['iterations']:>5} "
+                f"{row['cost']:13.9f} {row['cost_vs_best']:+9.1e} "
+                f"{row['violation']:9.1e}  {row['status']}"
             )
     print(
-        f"best of {args.repeat} for casadi and scp, one run for snopt and "
-        "ipopt; 'x peer' is time over the peer's, 'cost vs peer' relative."
+        f"{args.repeat} interleaved rounds; 'median s' the median wall time "
+        "(a peer's solve call, the project's whole plan_stroke); 'x fatrop' "
+        "the median over rounds of time / FATROP's time in the same round; "
+        "'vs best' the cost relative to the lowest cost that keeps every "
+        "bound (violation <= 1e-12; mm or rad)."
     )
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"machine": machine, "rows": table}, f, indent=1)
     return 0
 
 
