@@ -3,8 +3,10 @@ three solvers, on one MathematicalProgram (``program``), all from the same
 initial guess (``initial_guess`` or a warm start, after
 ``choose_heading_branches``):
 
-- ``scp`` (default, ``scp.py``): Gauss-Newton sequential convex
-  programming over Clarabel.
+- ``ipm`` (default, ``banded_ipm.py``): a primal-dual interior-point
+  method whose Newton step is one banded solve, O(N).
+- ``scp`` (``scp.py``): Gauss-Newton sequential convex programming over
+  Clarabel.
 - ``snopt`` and ``ipopt`` (``nlp.py``): the NLP with the width terms as
   symbolic costs, solved by SNOPT (full-memory quasi-Newton Hessian) or
   IPOPT (200 limited-memory updates, exact bounds). The plan is theirs:
@@ -29,6 +31,7 @@ import numpy as np
 
 from drawing_drake import tool
 from drawing_drake.config import PlanningModelConfig, ToolConfig
+from drawing_drake.planning.banded_ipm import solve_banded_ipm
 from drawing_drake.planning.nlp import solve_nlp
 from drawing_drake.planning.nominal import predict_tip_depth
 from drawing_drake.planning.ocp_problem import (
@@ -113,7 +116,9 @@ def plan_stroke(
         z0, psi0 = initial_guess(problem)
     problem, psi0 = choose_heading_branches(problem, psi0, heading)
     built = time.perf_counter()
-    if config.solver == "scp":
+    if config.solver == "ipm":
+        z, psi, iterations, status = solve_banded_ipm(problem, z0, psi0)
+    elif config.solver == "scp":
         z, psi, iterations, status = solve_scp(problem, z0, psi0)
     else:
         solution = solve_nlp(problem, z0, psi0, config.solver)

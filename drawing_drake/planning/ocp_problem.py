@@ -40,7 +40,7 @@ from drawing_drake.planning.nominal import rate_limited
 from drawing_drake.planning.surface_map import SurfaceMap
 from drawing_drake.stroke import ReferenceStroke
 
-SOLVERS = ("scp", "snopt", "ipopt")
+SOLVERS = ("ipm", "scp", "snopt", "ipopt")
 #: The most samples one problem may have. Time and memory grow linearly:
 #: on 2 shared cores, 100k samples (13 min of drawing at dt = 8 ms) plan in
 #: 43-52 s and 0.9 GB (scripts/bench_ocp.py --scale); beyond this limit a
@@ -68,8 +68,9 @@ def time_limit_error(
 class PlannerConfig:
     """The OCP's weights, bounds and solver."""
 
-    # scp (Gauss-Newton over Clarabel), snopt or ipopt.
-    solver: str = "scp"
+    # ipm (the banded interior-point method), scp (Gauss-Newton over
+    # Clarabel), snopt or ipopt.
+    solver: str = "ipm"
     # "paper" (max law) or "swept" (the ellipse's exact extent).
     width_model: str = "paper"
     # Width tolerance sigma_W (m): the cost's unit of width error.

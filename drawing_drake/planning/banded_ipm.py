@@ -1,0 +1,390 @@
+"""A primal-dual interior-point method for the stroke OCP, one banded
+Newton step per iteration.
+
+The condensed OCP (``ocp_problem``) has, per sample t, the variables z_t
+(mm), psi_t (rad) and d_t (mm); a sum-of-squares cost whose terms touch one
+sample (width, force) or two neighbours (z speed, heading rate); the linear
+wear d_{t+1} = d_t + K_d L_t F(z_t) as equality rows; and box bounds on z,
+psi, z's steps and the heading's steps. Ordered per sample as
+(lambda_t, z_t, d_t, psi_t), lambda_t the multiplier of the wear row
+that ends at sample t, the Newton system is banded with 4 diagonals each
+side, so one LAPACK banded
+solve (``scipy.linalg.solve_banded``) costs O(N).
+
+Every iterate keeps the wear rows (to round-off) and stays strictly inside
+every bound, so a plan never breaks one. The width law's Hessian is exact
+where it is convex and its negative curvature is clipped per sample where
+it is not (the model stays convex and each step a descent); the step is
+cut to the fraction-to-boundary rule and backtracked on the barrier
+function. The barrier parameter falls superlinearly (mu <- mu^1.5) once
+each barrier problem is solved, until the duality gap is 1e-11 of the
+cost, far inside the planner's 1e-8 relative accuracy.
+"""
+
+import math
+import time
+
+import numpy as np
+from scipy.linalg import solve_banded
+
+from drawing_drake.planning.ocp_problem import (
+    PlanningError,
+    StrokeProblem,
+    time_limit_error,
+)
+
+#: Millimetres per metre: z and d are in mm here.
+MM = 1000.0
+#: Half-bandwidth of the Newton system in the (lambda, z, d, psi) order.
+BAND = 4
+
+
+def _width_derivatives(problem, d_mm, psi):
+    """W (m) and dW/dd, dW/dpsi, d2W/dd dpsi, d2W/dpsi2 (per mm, rad)."""
+    c_alpha, c_beta = problem.width_per_depth
+    d = d_mm / MM
+    cos, sin = np.cos(psi), np.sin(psi)
+    if problem.config.width_model == "swept":
+        root = np.sqrt((c_alpha * cos) ** 2 + (c_beta * sin) ** 2)
+        k = c_beta**2 - c_alpha**2
+        slope = k * sin * cos / root
+        curve = k * (cos * cos - sin * sin - sin * cos * slope / root) / root
+        return d * root, root / MM, d * slope, slope / MM, d * curve
+    return (
+        c_alpha * d * cos,
+        c_alpha * cos / MM,
+        -c_alpha * d * sin,
+        -c_alpha * sin / MM,
+        -c_alpha * d * cos,
+    )
+
+
+def _clip_2x2(p, q, s):
+    """Entries (p, q, s) of symmetric 2x2 blocks with negative
+    eigenvalues clipped to zero."""
+    mean = 0.5 * (p + s)
+    radius = np.sqrt((0.5 * (p - s)) ** 2 + q * q)
+    high = np.maximum(mean + radius, 0.0)
+    bad = mean - radius < 0
+    if not np.any(bad):
+        return p, q, s
+    # The eigenvector of the high eigenvalue: (q, high - p), or an axis.
+    tiny = np.abs(q) <= 1e-300
+    vx = np.where(tiny, np.where(p >= s, 1.0, 0.0), q)
+    vy = np.where(tiny, np.where(p >= s, 0.0, 1.0), mean + radius - p)
+    norm2 = vx * vx + vy * vy
+    return (
+        np.where(bad, high * vx * vx / norm2, p),
+        np.where(bad, high * vx * vy / norm2, q),
+        np.where(bad, high * vy * vy / norm2, s),
+    )
+
+
+class _Stroke:
+    """The OCP's data in the solver's units and its cost, gradient and
+    convexified Hessian at (z mm, psi rad)."""
+
+    def __init__(self, problem: StrokeProblem):
+        c, model = problem.config, problem.model
+        self.problem = problem
+        self.n, self.dt = problem.size, problem.dt
+        self.free_psi = problem.psi_max > 0
+        n = self.n
+        # F = k_force z + offset (N, z in mm).
+        self.k_force = model.theta / MM
+        self.offset = model.theta0 - model.theta * problem.z_ref
+        # d = d0 + cumsum(gain F) (mm).
+        self.gain = MM * model.K_d * problem.step
+        self.d0 = MM * problem.tool.d0
+        self.sign = np.ones(n) if problem.sign is None else problem.sign
+        self.turn = np.zeros(n - 1) if problem.turn is None else problem.turn
+        self.w_force = self.dt / c.force_tolerance**2
+        self.w_rate = 1.0 / (self.dt * (MM * c.z_speed_tolerance) ** 2)
+        self.w_psi = 1.0 / (self.dt * c.psi_rate_tolerance**2)
+        self.w_width = self.dt / c.width_tolerance**2
+        low, high = problem.z_bounds
+        z_step = MM * c.max_z_speed * self.dt
+        psi_step = c.max_psi_rate * self.dt
+        # Inequality blocks: (lower, upper) of z, z's steps, psi, heading
+        # steps (without ``turn``).
+        self.bounds = [
+            (MM * low, MM * high),
+            (np.full(n - 1, -z_step), np.full(n - 1, z_step)),
+        ]
+        if self.free_psi:
+            self.bounds += [
+                (np.zeros(n), np.full(n, problem.psi_max)),
+                (-psi_step - self.turn, psi_step - self.turn),
+            ]
+
+    def depth(self, z):
+        force = self.k_force * z[:-1] + self.offset[:-1]
+        return self.d0 + np.concatenate([[0.0], np.cumsum(self.gain * force)])
+
+    def rows(self, z, psi):
+        """The inequality blocks' values at (z, psi)."""
+        values = [z, np.diff(z)]
+        if self.free_psi:
+            values += [psi, self.sign[1:] * psi[1:] - self.sign[:-1] * psi[:-1]]
+        return values
+
+    def cost(self, z, psi):
+        ref = self.problem.reference.width
+        width = _width_derivatives(self.problem, self.depth(z), psi)[0]
+        force = (
+            self.k_force * z + self.offset - self.problem.config.nominal_force
+        )
+        heading = (
+            self.sign[1:] * psi[1:] - self.sign[:-1] * psi[:-1] + self.turn
+        )
+        return (
+            self.w_width * np.sum((width - ref) ** 2)
+            + self.w_force * np.sum(force**2)
+            + self.w_rate * np.sum(np.diff(z) ** 2)
+            + self.w_psi * np.sum(heading**2) * self.free_psi
+        )
+
+    def model(self, z, psi):
+        """Gradient in (z, psi, d) and the convexified Hessian's entries:
+        (g_z, g_psi, g_d, h_zz, h_pp, h_dd, h_dp), the width's part per
+        sample and the fixed quadratic terms' diagonals (their neighbour
+        couplings are constant: ``w_rate``, ``w_psi``)."""
+        problem = self.problem
+        d = self.depth(z)
+        W, Wd, Wp, Wdp, Wpp = _width_derivatives(problem, d, psi)
+        r = W - problem.reference.width
+        w = 2 * self.w_width
+        h_dd, h_dp, h_pp = w * Wd * Wd, w * (Wd * Wp + r * Wdp), w * (Wp * Wp)
+        h_pp = h_pp + w * r * Wpp
+        g_d, g_psi = w * r * Wd, w * r * Wp
+        force = self.k_force * z + self.offset - problem.config.nominal_force
+        dz = np.diff(z)
+        g_z = 2 * self.w_force * self.k_force * force
+        g_z[:-1] -= 2 * self.w_rate * dz
+        g_z[1:] += 2 * self.w_rate * dz
+        h_zz = np.full(self.n, 2 * self.w_force * self.k_force**2)
+        h_zz[:-1] += 2 * self.w_rate
+        h_zz[1:] += 2 * self.w_rate
+        if not self.free_psi:
+            return g_z, 0 * z, g_d, h_zz, np.ones(self.n), h_dd, 0 * z
+        h_dd, h_dp, h_pp = _clip_2x2(h_dd, h_dp, h_pp)
+        heading = (
+            self.sign[1:] * psi[1:] - self.sign[:-1] * psi[:-1] + self.turn
+        )
+        g_psi = g_psi.copy()
+        g_psi[:-1] -= 2 * self.w_psi * self.sign[:-1] * heading
+        g_psi[1:] += 2 * self.w_psi * self.sign[1:] * heading
+        h_pp = h_pp.copy()
+        h_pp[:-1] += 2 * self.w_psi
+        h_pp[1:] += 2 * self.w_psi
+        return g_z, g_psi, g_d, h_zz, h_pp, h_dd, h_dp
+
+
+def _put(ab, rows, cols, values):
+    """Add ``values`` at (rows, cols) and (cols, rows) of the banded
+    matrix ``ab`` (the diagonal once)."""
+    values = np.broadcast_to(values, rows.shape)
+    ab[BAND + rows - cols, cols] += values
+    off = rows != cols
+    ab[BAND + cols[off] - rows[off], rows[off]] += values[off]
+
+
+def _newton_step(stroke, parts, sigma, gradient, scale):
+    """Solve the banded KKT system for (dz, dpsi) with the wear rows'
+    step zero; ``sigma`` the barrier's curvature per inequality block,
+    ``gradient`` the barrier function's gradient (z, psi), the cost
+    divided by ``scale``."""
+    n = stroke.n
+    g_z, g_psi, g_d, h_zz, h_pp, h_dd, h_dp = parts
+    t = np.arange(n)
+    il, iz, idd, ip = 4 * t, 4 * t + 1, 4 * t + 2, 4 * t + 3
+    ab = np.zeros((2 * BAND + 1, 4 * n))
+    diag_z = h_zz + sigma[0]
+    diag_z[:-1] += sigma[1]
+    diag_z[1:] += sigma[1]
+    _put(ab, iz, iz, diag_z)
+    _put(ab, iz[1:], iz[:-1], -2 * stroke.w_rate / scale - sigma[1])
+    if stroke.free_psi:
+        s = stroke.sign
+        diag_p = h_pp + sigma[2]
+        diag_p[:-1] += sigma[3]
+        diag_p[1:] += sigma[3]
+        _put(ab, ip, ip, diag_p)
+        coupling = -s[:-1] * s[1:] * (2 * stroke.w_psi / scale + sigma[3])
+        _put(ab, ip[1:], ip[:-1], coupling)
+    else:
+        _put(ab, ip, ip, h_pp)
+    _put(ab, idd, idd, h_dd)
+    _put(ab, idd, ip, h_dp)
+    # Wear rows: row t ties d_t to d_{t-1} and z_{t-1}; row 0 fixes d_0.
+    _put(ab, il, idd, np.ones(n))
+    _put(ab, il[1:], idd[:-1], -np.ones(n - 1))
+    _put(ab, il[1:], iz[:-1], -stroke.gain * stroke.k_force)
+    rhs = np.zeros(4 * n)
+    rhs[iz] = -gradient[0]
+    rhs[ip] = -gradient[1]
+    rhs[idd] = -g_d
+    step = solve_banded((BAND, BAND), ab, rhs, check_finite=False)
+    return step[iz], step[ip] if stroke.free_psi else np.zeros(n)
+
+
+def _interior_point(stroke, z, psi):
+    """(z, psi) strictly inside every bound, from a guess that keeps them
+    (the heading guess turns at most 0.9 of the allowed rate): psi is
+    pulled in from its bounds by a fortieth of a step's turn, z a hundredth
+    of the way to the nominal force."""
+    c = stroke.problem.config
+    force = min(max(c.nominal_force, c.min_force), c.max_force)
+    nominal = (force - stroke.offset) / stroke.k_force
+    z = z + 0.01 * (nominal - z)
+    if stroke.free_psi:
+        inset = min(
+            0.025 * c.max_psi_rate * stroke.dt, 0.1 * stroke.problem.psi_max
+        )
+        psi = np.clip(psi, inset, stroke.problem.psi_max - inset)
+    names = (
+        "z (the force bounds)",
+        "z's steps (planner.max_z_speed)",
+        "psi (its bounds)",
+        "the heading's steps (planner.max_psi_rate)",
+    )
+    for name, value, (low, high) in zip(
+        names, stroke.rows(z, psi), stroke.bounds, strict=False
+    ):
+        bad = np.flatnonzero((value <= low) | (value >= high))
+        if bad.size:
+            raise PlanningError(
+                f"no start strictly inside the bounds on {name}: sample "
+                f"{bad[0]} of {stroke.n} is at or past them in the initial "
+                "guess. The bounds leave no room; widen them."
+            )
+    return z, psi
+
+
+def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
+    """The stroke OCP from (z0 m, psi0 rad); returns (z m, psi,
+    iterations, status). ``problem.config.time_limit`` (s) is checked every
+    iteration; reaching it raises PlanningError."""
+    start = time.perf_counter()
+    limit = problem.config.time_limit
+    stroke = _Stroke(problem)
+    z, psi = _interior_point(
+        stroke, MM * np.asarray(z0, float), np.asarray(psi0, float)
+    )
+    scale = max(stroke.cost(z, psi), 1e-300)
+    m = sum(2 * len(low) for low, _ in stroke.bounds)
+    mu = 0.1 / m
+    mu_final = 1e-11 / m
+
+    def slacks(z, psi):
+        return [
+            (v - low, high - v)
+            for v, (low, high) in zip(
+                stroke.rows(z, psi), stroke.bounds, strict=True
+            )
+        ]
+
+    def barrier(z, psi, mu):
+        value = stroke.cost(z, psi) / scale
+        for low, high in slacks(z, psi):
+            if np.any(low <= 0) or np.any(high <= 0):
+                return math.inf
+            value -= mu * (np.sum(np.log(low)) + np.sum(np.log(high)))
+        return value
+
+    duals = [(mu / low, mu / high) for low, high in slacks(z, psi)]
+    status = "iteration limit"
+    max_iterations = 50 * problem.config.max_iterations
+    for iteration in range(1, max_iterations + 1):  # noqa: B007
+        elapsed = time.perf_counter() - start
+        if limit is not None and elapsed > limit:
+            raise time_limit_error(limit, "ipm", iteration - 1, elapsed)
+        gaps = slacks(z, psi)
+        parts = [p / scale for p in stroke.model(z, psi)]
+        sigma = [
+            yl / sl + yu / su
+            for (sl, su), (yl, yu) in zip(gaps, duals, strict=True)
+        ]
+        push = [mu / su - mu / sl for sl, su in gaps]  # d(-mu log s)/d row
+        g_z = parts[0] + push[0]
+        g_z[:-1] -= push[1]
+        g_z[1:] += push[1]
+        g_psi = parts[1].copy()
+        if stroke.free_psi:
+            s = stroke.sign
+            g_psi += push[2]
+            g_psi[:-1] -= s[:-1] * push[3]
+            g_psi[1:] += s[1:] * push[3]
+        dz, dpsi = _newton_step(stroke, parts, sigma, (g_z, g_psi), scale)
+        # The wear rows' multiplier terms vanish on the step (it keeps
+        # them), so the barrier function's slope along it is this.
+        d_rows = stroke.rows(dz, dpsi)
+        # The dual step that goes with it (complementarity linearised).
+        d_duals = [
+            (mu / sl - yl - yl / sl * dv, mu / su - yu + yu / su * dv)
+            for (sl, su), (yl, yu), dv in zip(gaps, duals, d_rows, strict=True)
+        ]
+        slope = g_z @ dz + g_psi @ dpsi + parts[2] @ _depth_step(stroke, dz)
+        decrement = -slope
+        if decrement <= max(0.1 * m * mu, 1e-14):
+            # This barrier problem is solved: the last, or the next.
+            if mu <= mu_final:
+                status = "converged"
+                break
+            mu = max(mu_final, min(0.2 * mu, mu**1.5))
+            continue
+        tau = max(0.99, 1 - mu)
+        alpha = 1.0
+        for (sl, su), dv in zip(gaps, d_rows, strict=True):
+            falling = dv < 0
+            if np.any(falling):
+                alpha = min(
+                    alpha, float(np.min(tau * sl[falling] / -dv[falling]))
+                )
+            rising = dv > 0
+            if np.any(rising):
+                alpha = min(alpha, float(np.min(tau * su[rising] / dv[rising])))
+        before = barrier(z, psi, mu)
+        while alpha > 1e-12:
+            after = barrier(z + alpha * dz, psi + alpha * dpsi, mu)
+            if after <= before + 1e-4 * alpha * slope:
+                break
+            alpha *= 0.5
+        else:
+            if m * mu <= 1e-8:
+                status = "converged (no descent left)"
+                break
+            raise PlanningError(
+                f"the interior-point solver found no descent at iteration "
+                f"{iteration} (mu = {mu:.1e}), {stroke.n} samples; try "
+                "planner.solver = snopt."
+            )
+        z, psi = z + alpha * dz, psi + alpha * dpsi
+        gaps = slacks(z, psi)
+        alpha_dual = 1.0
+        for (yl, yu), (dl, du) in zip(duals, d_duals, strict=True):
+            for y, dy in ((yl, dl), (yu, du)):
+                falling = dy < 0
+                if np.any(falling):
+                    alpha_dual = min(
+                        alpha_dual,
+                        float(np.min(tau * y[falling] / -dy[falling])),
+                    )
+        new_duals = []
+        for (sl, su), (yl, yu), (dl, du) in zip(
+            gaps, duals, d_duals, strict=True
+        ):
+            # Kept within a factor 1e10 of the central path (mu / s).
+            yl = np.clip(yl + alpha_dual * dl, mu / (1e10 * sl), 1e10 * mu / sl)
+            yu = np.clip(yu + alpha_dual * du, mu / (1e10 * su), 1e10 * mu / su)
+            new_duals.append((yl, yu))
+        duals = new_duals
+
+    return z / MM, psi, iteration, status
+
+
+def _depth_step(stroke, dz):
+    """d's step for z's (the wear rows kept)."""
+    return np.concatenate(
+        [[0.0], np.cumsum(stroke.gain * stroke.k_force * dz[:-1])]
+    )
