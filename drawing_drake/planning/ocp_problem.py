@@ -426,45 +426,154 @@ def _feasible_heading(guess, tangent, psi_max, step):
         return out
 
     def intersect(a, b):
-        # Both sorted, none overlapping: one sweep finds every overlap.
+        # Both sorted, none overlapping: one sweep finds every overlap, in
+        # order, so touching pieces are joined without sorting.
+        if len(a) == 1 and len(b) == 1:
+            lo, hi = max(a[0][0], b[0][0]), min(a[0][1], b[0][1])
+            return [(lo, hi)] if lo <= hi else []
         out = []
         i = j = 0
         while i < len(a) and j < len(b):
             lo, hi = max(a[i][0], b[j][0]), min(a[i][1], b[j][1])
             if lo <= hi:
-                out.append((lo, hi))
+                if out and lo <= out[-1][1]:
+                    out[-1] = (out[-1][0], max(out[-1][1], hi))
+                else:
+                    out.append((lo, hi))
             if a[i][1] < b[j][1]:
                 i += 1
             else:
                 j += 1
-        return merge(out)
+        return out
 
     def dilate(a):
         if len(a) == 1:
             return [(a[0][0] - step, a[0][1] + step)]
         return merge([(lo - step, hi + step) for lo, hi in a])
 
-    reach = [allowed(0)]
-    for t in range(1, n):
-        grown = dilate(reach[-1])
+    # Where the allowed set moves by at most a step and keeps its branches
+    # (most samples), a full reach stays full: such runs are skipped, and
+    # the greedy path along them is the guess clipped to its branch (or to
+    # the merged intervals), limited to turn a step per sample.
+    centre = tangent + math.pi / 2
+    k0 = np.round((guess - centre) / math.pi)
+    easy = np.zeros(n, dtype=bool)
+    easy[1:] = (np.abs(np.diff(centre)) <= step) & (np.diff(k0) == 0)
+    gap = math.pi - 2 * psi_max
+    merged = gap <= 0
+    if not (merged or gap > 2 * step):
+        easy[:] = False  # A window may meet two branches: no shortcut.
+
+    def full(t):
+        return merge(allowed(t))
+
+    def is_full(r, t):
+        f = full(t)
+        return len(r) == len(f) and all(
+            abs(x[0] - y[0]) <= 1e-12 and abs(x[1] - y[1]) <= 1e-12
+            for x, y in zip(r, f, strict=True)
+        )
+
+    def get(r, t):
+        return full(t) if r is None else r
+
+    index = np.arange(n)
+    hard = np.minimum.accumulate(np.where(easy, n, index)[::-1])[::-1]
+    reach = [None] * n  # None: the whole allowed set.
+    t = 1
+    while t < n:
+        if reach[t - 1] is None and easy[t]:
+            t = int(hard[t])
+            continue
+        grown = dilate(get(reach[t - 1], t - 1))
         near = (grown[0][0], grown[-1][1])
-        reach.append(intersect(grown, allowed(t, near)))
-        if not reach[-1]:
+        r = intersect(grown, allowed(t, near))
+        if not r:
             return guess  # No feasible path; the solver will say so.
-    for t in range(n - 2, -1, -1):
-        reach[t] = intersect(reach[t], dilate(reach[t + 1]))
+        reach[t] = None if is_full(r, t) else r
+        t += 1
+    forward_full = np.array([r is None for r in reach])
+    keeps = forward_full.copy()
+    keeps[:-1] &= easy[1:]
+    last_bad = np.maximum.accumulate(np.where(keeps, -1, index))
+    t = n - 2
+    while t >= 0:
+        if reach[t + 1] is None and keeps[t]:
+            t = int(last_bad[t])
+            continue
+        r = intersect(get(reach[t], t), dilate(get(reach[t + 1], t + 1)))
+        reach[t] = None if is_full(r, t) else r
+        t -= 1
+    fast = np.array([r is None for r in reach]) & easy
+    stop = np.minimum.accumulate(np.where(fast, n, index)[::-1])[::-1]
     path = np.empty(n)
-    window = reach[0]
-    for t in range(n):
+    t = 0
+    while t < n:
+        if t > 0 and fast[t]:
+            end = int(stop[t])
+            if merged:
+                lo = centre[t:end] + (k0[t:end] - 3) * math.pi - psi_max
+                hi = centre[t:end] + (k0[t:end] + 3) * math.pi + psi_max
+            else:
+                k = round((path[t - 1] - centre[t - 1]) / math.pi)
+                lo = centre[t:end] + k * math.pi - psi_max
+                hi = lo + 2 * psi_max
+            target = np.concatenate(
+                [[path[t - 1]], np.clip(guess[t:end], lo, hi)]
+            )
+            path[t:end] = _slew_limited(target, step)[1:]
+            t = end
+            continue
+        window = get(reach[t], t)
+        if t > 0:
+            window = intersect(
+                window, [(path[t - 1] - step, path[t - 1] + step)]
+            )
         best = None
         for lo, hi in window:
             value = min(max(guess[t], lo), hi)
             if best is None or abs(value - guess[t]) < abs(best - guess[t]):
                 best = value
         path[t] = best
-        if t + 1 < n:
-            window = intersect(reach[t + 1], [(best - step, best + step)])
+        t += 1
     return path
+
+
+def _slew_limited(q, step):
+    """p_t = clip(q_t, p_{t-1} - step, p_{t-1} + step), p_0 = q_0: ``q``
+    followed at most ``step`` per sample, in one numpy pass per ramp (a
+    jump out of reach and the ramp that catches it up), not per sample."""
+    p = q.copy()
+    n = len(q)
+    jumps = np.flatnonzero(np.abs(np.diff(q)) > step) + 1
+    t = 1
+    while True:
+        k = int(np.searchsorted(jumps, t))
+        if k == len(jumps):
+            return p
+        t = int(jumps[k])
+        while True:  # Ramps from p[t - 1] while q stays out of reach.
+            direction = 1.0 if q[t] > p[t - 1] else -1.0
+            end, width = t, 32
+            while True:  # Windows doubling: linear work per ramp.
+                stop = min(n, end + width)
+                ramp = p[t - 1] + direction * step * np.arange(1, stop - t + 1)
+                caught = np.flatnonzero(
+                    direction * (q[end:stop] - ramp[end - t :]) <= 0
+                )
+                if caught.size or stop == n:
+                    break
+                end, width = stop, 2 * width
+            j = end + int(caught[0]) if caught.size else n
+            p[t:j] = ramp[: j - t]
+            if j == n:
+                return p
+            if j == t or abs(q[j] - p[j - 1]) <= step:
+                # Caught up (at once: q was within a step but for
+                # round-off): p follows q to its next jump.
+                t = j + 1
+                break
+            t = j  # Out of reach the other way: a ramp back.
 
 
 def initial_guess(problem: StrokeProblem):
