@@ -25,7 +25,7 @@ import math
 import time
 
 import numpy as np
-from scipy.linalg import solve_banded
+from scipy.linalg.lapack import dgbsv
 
 from drawing_drake.planning.ocp_problem import (
     PlanningError,
@@ -105,28 +105,43 @@ class _Stroke:
         low, high = problem.z_bounds
         z_step = MM * c.max_z_speed * self.dt
         psi_step = c.max_psi_rate * self.dt
-        # Inequality blocks: (lower, upper) of z, z's steps, psi, heading
-        # steps (without ``turn``).
-        self.bounds = [
-            (MM * low, MM * high),
-            (np.full(n - 1, -z_step), np.full(n - 1, z_step)),
-        ]
+        # Inequality rows, stacked: z, z's steps, psi, the heading's
+        # steps (without ``turn``); ``blocks`` their slices.
+        lower = [MM * low, np.full(n - 1, -z_step)]
+        upper = [MM * high, np.full(n - 1, z_step)]
         if self.free_psi:
-            self.bounds += [
-                (np.zeros(n), np.full(n, problem.psi_max)),
-                (-psi_step - self.turn, psi_step - self.turn),
-            ]
+            lower += [np.zeros(n), -psi_step - self.turn]
+            upper += [np.full(n, problem.psi_max), psi_step - self.turn]
+        ends = np.cumsum([0] + [len(v) for v in lower])
+        self.blocks = [
+            slice(i, j) for i, j in zip(ends[:-1], ends[1:], strict=True)
+        ]
+        self.lower, self.upper = np.concatenate(lower), np.concatenate(upper)
 
     def depth(self, z):
         force = self.k_force * z[:-1] + self.offset[:-1]
         return self.d0 + np.concatenate([[0.0], np.cumsum(self.gain * force)])
 
     def rows(self, z, psi):
-        """The inequality blocks' values at (z, psi)."""
-        values = [z, np.diff(z)]
-        if self.free_psi:
-            values += [psi, self.sign[1:] * psi[1:] - self.sign[:-1] * psi[:-1]]
-        return values
+        """The inequality rows' values at (z, psi), stacked."""
+        if not self.free_psi:
+            return np.concatenate([z, np.diff(z)])
+        heading = self.sign[1:] * psi[1:] - self.sign[:-1] * psi[:-1]
+        return np.concatenate([z, np.diff(z), psi, heading])
+
+    def pull(self, rows):
+        """The rows' transpose applied to ``rows`` (stacked): (z, psi)."""
+        z_box, z_step = rows[self.blocks[0]], rows[self.blocks[1]]
+        g_z = z_box.copy()
+        g_z[:-1] -= z_step
+        g_z[1:] += z_step
+        if not self.free_psi:
+            return g_z, np.zeros(self.n)
+        psi_box, heading = rows[self.blocks[2]], rows[self.blocks[3]]
+        g_psi = psi_box.copy()
+        g_psi[:-1] -= self.sign[:-1] * heading
+        g_psi[1:] += self.sign[1:] * heading
+        return g_z, g_psi
 
     def cost(self, z, psi):
         ref = self.problem.reference.width
@@ -180,52 +195,63 @@ class _Stroke:
         return g_z, g_psi, g_d, h_zz, h_pp, h_dd, h_dp
 
 
-def _put(ab, rows, cols, values):
-    """Add ``values`` at (rows, cols) and (cols, rows) of the banded
-    matrix ``ab`` (the diagonal once)."""
-    values = np.broadcast_to(values, rows.shape)
-    ab[BAND + rows - cols, cols] += values
-    off = rows != cols
-    ab[BAND + cols[off] - rows[off], rows[off]] += values[off]
+def _put(ab, a, b, shift, values):
+    """Add ``values`` (length m) at A[4 (t + shift) + a, 4 t + b] and its
+    mirror, t < m, in LAPACK's banded storage ``ab`` (diagonal row 2
+    BAND; the top BAND rows are the factor's fill-in)."""
+    m = len(values)
+    k = 4 * shift + a - b
+    ab[2 * BAND + k, b : b + 4 * m : 4] += values
+    if k:
+        i = 4 * shift + a
+        ab[2 * BAND - k, i : i + 4 * m : 4] += values
 
 
 def _newton_step(stroke, parts, sigma, gradient, scale):
     """Solve the banded KKT system for (dz, dpsi) with the wear rows'
-    step zero; ``sigma`` the barrier's curvature per inequality block,
+    step zero; ``sigma`` the barrier's curvature per inequality row,
     ``gradient`` the barrier function's gradient (z, psi), the cost
-    divided by ``scale``."""
+    divided by ``scale``. Per sample the unknowns are (lambda, z, d,
+    psi): indices 0-3."""
     n = stroke.n
     g_z, g_psi, g_d, h_zz, h_pp, h_dd, h_dp = parts
-    t = np.arange(n)
-    il, iz, idd, ip = 4 * t, 4 * t + 1, 4 * t + 2, 4 * t + 3
-    ab = np.zeros((2 * BAND + 1, 4 * n))
-    diag_z = h_zz + sigma[0]
-    diag_z[:-1] += sigma[1]
-    diag_z[1:] += sigma[1]
-    _put(ab, iz, iz, diag_z)
-    _put(ab, iz[1:], iz[:-1], -2 * stroke.w_rate / scale - sigma[1])
+    ab = np.zeros((3 * BAND + 1, 4 * n))
+    blocks = stroke.blocks
+    # The diagonals of C' diag(sigma) C, C the inequality rows.
+    diag_z = h_zz + sigma[blocks[0]]
+    diag_z[:-1] += sigma[blocks[1]]
+    diag_z[1:] += sigma[blocks[1]]
+    _put(ab, 1, 1, 0, diag_z)
+    _put(ab, 1, 1, 1, -2 * stroke.w_rate / scale - sigma[blocks[1]])
     if stroke.free_psi:
         s = stroke.sign
-        diag_p = h_pp + sigma[2]
-        diag_p[:-1] += sigma[3]
-        diag_p[1:] += sigma[3]
-        _put(ab, ip, ip, diag_p)
-        coupling = -s[:-1] * s[1:] * (2 * stroke.w_psi / scale + sigma[3])
-        _put(ab, ip[1:], ip[:-1], coupling)
+        diag_p = h_pp + sigma[blocks[2]]
+        diag_p[:-1] += sigma[blocks[3]]
+        diag_p[1:] += sigma[blocks[3]]
+        _put(ab, 3, 3, 0, diag_p)
+        coupling = (
+            -s[:-1] * s[1:] * (2 * stroke.w_psi / scale + sigma[blocks[3]])
+        )
+        _put(ab, 3, 3, 1, coupling)
     else:
-        _put(ab, ip, ip, h_pp)
-    _put(ab, idd, idd, h_dd)
-    _put(ab, idd, ip, h_dp)
+        _put(ab, 3, 3, 0, h_pp)
+    _put(ab, 2, 2, 0, h_dd)
+    _put(ab, 3, 2, 0, h_dp)
     # Wear rows: row t ties d_t to d_{t-1} and z_{t-1}; row 0 fixes d_0.
-    _put(ab, il, idd, np.ones(n))
-    _put(ab, il[1:], idd[:-1], -np.ones(n - 1))
-    _put(ab, il[1:], iz[:-1], -stroke.gain * stroke.k_force)
+    _put(ab, 2, 0, 0, np.ones(n))
+    _put(ab, 0, 2, 1, -np.ones(n - 1))
+    _put(ab, 0, 1, 1, -stroke.gain * stroke.k_force)
     rhs = np.zeros(4 * n)
-    rhs[iz] = -gradient[0]
-    rhs[ip] = -gradient[1]
-    rhs[idd] = -g_d
-    step = solve_banded((BAND, BAND), ab, rhs, check_finite=False)
-    return step[iz], step[ip] if stroke.free_psi else np.zeros(n)
+    rhs[1::4] = -gradient[0]
+    rhs[3::4] = -gradient[1]
+    rhs[2::4] = -g_d
+    _, _, step, info = dgbsv(BAND, BAND, ab, rhs, overwrite_ab=1, overwrite_b=1)
+    if info != 0:
+        raise PlanningError(
+            f"the interior-point solver's Newton system is singular (LAPACK "
+            f"dgbsv info {info}), {n} samples."
+        )
+    return step[1::4], step[3::4] if stroke.free_psi else np.zeros(n)
 
 
 def _interior_point(stroke, z, psi):
@@ -248,10 +274,10 @@ def _interior_point(stroke, z, psi):
         "psi (its bounds)",
         "the heading's steps (planner.max_psi_rate)",
     )
-    for name, value, (low, high) in zip(
-        names, stroke.rows(z, psi), stroke.bounds, strict=False
-    ):
-        bad = np.flatnonzero((value <= low) | (value >= high))
+    value = stroke.rows(z, psi)
+    inside = (value > stroke.lower) & (value < stroke.upper)
+    for name, block in zip(names, stroke.blocks, strict=False):
+        bad = np.flatnonzero(~inside[block])
         if bad.size:
             raise PlanningError(
                 f"no start strictly inside the bounds on {name}: sample "
@@ -272,58 +298,45 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
         stroke, MM * np.asarray(z0, float), np.asarray(psi0, float)
     )
     scale = max(stroke.cost(z, psi), 1e-300)
-    m = sum(2 * len(low) for low, _ in stroke.bounds)
+    m = 2 * len(stroke.lower)
     mu = 0.1 / m
     mu_final = 1e-11 / m
 
     def slacks(z, psi):
-        return [
-            (v - low, high - v)
-            for v, (low, high) in zip(
-                stroke.rows(z, psi), stroke.bounds, strict=True
-            )
-        ]
+        value = stroke.rows(z, psi)
+        return value - stroke.lower, stroke.upper - value
 
     def barrier(z, psi, mu):
-        value = stroke.cost(z, psi) / scale
-        for low, high in slacks(z, psi):
-            if np.any(low <= 0) or np.any(high <= 0):
-                return math.inf
-            value -= mu * (np.sum(np.log(low)) + np.sum(np.log(high)))
-        return value
+        low, high = slacks(z, psi)
+        if low.min() <= 0 or high.min() <= 0:
+            return math.inf
+        logs = np.sum(np.log(low)) + np.sum(np.log(high))
+        return stroke.cost(z, psi) / scale - mu * logs
 
-    duals = [(mu / low, mu / high) for low, high in slacks(z, psi)]
+    def largest_step(value, change, tau):
+        """The largest alpha <= 1 keeping value + alpha change >= (1 - tau)
+        value (value > 0)."""
+        falling = change < -1e-300 * value
+        if not np.any(falling):
+            return 1.0
+        return min(1.0, float(np.min(tau * value[falling] / -change[falling])))
+
+    sl, su = slacks(z, psi)
+    yl, yu = mu / sl, mu / su
     status = "iteration limit"
     max_iterations = 50 * problem.config.max_iterations
     for iteration in range(1, max_iterations + 1):  # noqa: B007
         elapsed = time.perf_counter() - start
         if limit is not None and elapsed > limit:
             raise time_limit_error(limit, "ipm", iteration - 1, elapsed)
-        gaps = slacks(z, psi)
         parts = [p / scale for p in stroke.model(z, psi)]
-        sigma = [
-            yl / sl + yu / su
-            for (sl, su), (yl, yu) in zip(gaps, duals, strict=True)
-        ]
-        push = [mu / su - mu / sl for sl, su in gaps]  # d(-mu log s)/d row
-        g_z = parts[0] + push[0]
-        g_z[:-1] -= push[1]
-        g_z[1:] += push[1]
-        g_psi = parts[1].copy()
-        if stroke.free_psi:
-            s = stroke.sign
-            g_psi += push[2]
-            g_psi[:-1] -= s[:-1] * push[3]
-            g_psi[1:] += s[1:] * push[3]
+        sigma = yl / sl + yu / su
+        # The barrier terms' gradient, d(-mu log s) / d row, pulled back.
+        push_z, push_psi = stroke.pull(mu / su - mu / sl)
+        g_z, g_psi = parts[0] + push_z, parts[1] + push_psi
         dz, dpsi = _newton_step(stroke, parts, sigma, (g_z, g_psi), scale)
         # The wear rows' multiplier terms vanish on the step (it keeps
         # them), so the barrier function's slope along it is this.
-        d_rows = stroke.rows(dz, dpsi)
-        # The dual step that goes with it (complementarity linearised).
-        d_duals = [
-            (mu / sl - yl - yl / sl * dv, mu / su - yu + yu / su * dv)
-            for (sl, su), (yl, yu), dv in zip(gaps, duals, d_rows, strict=True)
-        ]
         slope = g_z @ dz + g_psi @ dpsi + parts[2] @ _depth_step(stroke, dz)
         decrement = -slope
         if decrement <= max(0.1 * m * mu, 1e-14):
@@ -333,17 +346,12 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
                 break
             mu = max(mu_final, min(0.2 * mu, mu**1.5))
             continue
+        dv = stroke.rows(dz, dpsi)
+        # The dual step that goes with it (complementarity linearised).
+        dyl = mu / sl - yl - yl / sl * dv
+        dyu = mu / su - yu + yu / su * dv
         tau = max(0.99, 1 - mu)
-        alpha = 1.0
-        for (sl, su), dv in zip(gaps, d_rows, strict=True):
-            falling = dv < 0
-            if np.any(falling):
-                alpha = min(
-                    alpha, float(np.min(tau * sl[falling] / -dv[falling]))
-                )
-            rising = dv > 0
-            if np.any(rising):
-                alpha = min(alpha, float(np.min(tau * su[rising] / dv[rising])))
+        alpha = min(largest_step(sl, dv, tau), largest_step(su, -dv, tau))
         before = barrier(z, psi, mu)
         while alpha > 1e-12:
             after = barrier(z + alpha * dz, psi + alpha * dpsi, mu)
@@ -360,26 +368,11 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
                 "planner.solver = snopt."
             )
         z, psi = z + alpha * dz, psi + alpha * dpsi
-        gaps = slacks(z, psi)
-        alpha_dual = 1.0
-        for (yl, yu), (dl, du) in zip(duals, d_duals, strict=True):
-            for y, dy in ((yl, dl), (yu, du)):
-                falling = dy < 0
-                if np.any(falling):
-                    alpha_dual = min(
-                        alpha_dual,
-                        float(np.min(tau * y[falling] / -dy[falling])),
-                    )
-        new_duals = []
-        for (sl, su), (yl, yu), (dl, du) in zip(
-            gaps, duals, d_duals, strict=True
-        ):
-            # Kept within a factor 1e10 of the central path (mu / s).
-            yl = np.clip(yl + alpha_dual * dl, mu / (1e10 * sl), 1e10 * mu / sl)
-            yu = np.clip(yu + alpha_dual * du, mu / (1e10 * su), 1e10 * mu / su)
-            new_duals.append((yl, yu))
-        duals = new_duals
-
+        sl, su = slacks(z, psi)
+        alpha_dual = min(largest_step(yl, dyl, tau), largest_step(yu, dyu, tau))
+        # Kept within a factor 1e10 of the central path (mu / s).
+        yl = np.clip(yl + alpha_dual * dyl, mu / (1e10 * sl), 1e10 * mu / sl)
+        yu = np.clip(yu + alpha_dual * dyu, mu / (1e10 * su), 1e10 * mu / su)
     return z / MM, psi, iteration, status
 
 

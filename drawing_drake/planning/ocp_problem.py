@@ -464,8 +464,14 @@ def _feasible_heading(guess, tangent, psi_max, step):
     if not (merged or gap > 2 * step):
         easy[:] = False  # A window may meet two branches: no shortcut.
 
+    fulls = {}
+
     def full(t):
-        return merge(allowed(t))
+        # Cached: along a straight run every sample's set is the same.
+        key = (centre[t], k0[t])
+        if key not in fulls:
+            fulls[key] = merge(allowed(t))
+        return fulls[key]
 
     def is_full(r, t):
         f = full(t)
