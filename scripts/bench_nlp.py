@@ -31,10 +31,10 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue
 
 from drawing_drake.config import PlanningModelConfig, ToolConfig
 from drawing_drake.planning import nlp
+from drawing_drake.planning.heading import choose_heading_branches
 from drawing_drake.planning.ocp_problem import (
     PlannerConfig,
     PlanningError,
-    choose_heading_branches,
     initial_guess,
     make_problem,
 )

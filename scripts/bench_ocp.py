@@ -46,10 +46,10 @@ import time
 import numpy as np
 
 from drawing_drake.config import PlanningModelConfig, ToolConfig
+from drawing_drake.planning.heading import choose_heading_branches
 from drawing_drake.planning.ocp import plan_stroke
 from drawing_drake.planning.ocp_problem import (
     PlannerConfig,
-    choose_heading_branches,
     initial_guess,
     make_problem,
 )

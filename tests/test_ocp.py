@@ -119,7 +119,7 @@ def test_nlp_solvers_reach_the_scps_optimum_from_the_guess(
     assert result.stats["solve_time_s"] > 0
 
 
-@pytest.mark.parametrize("solver", ["scp", "snopt", "ipopt"])
+@pytest.mark.parametrize("solver", ["ipm", "scp", "snopt", "ipopt"])
 def test_a_time_limit_too_short_raises_naming_it(solver):
     config = PlannerConfig(solver=solver, time_limit=1e-3)
     pattern = (
@@ -385,8 +385,8 @@ def test_paper_plan_is_executable_through_the_corner(paper_plan):
 
 
 def _branched_problem(reference, tool_config=TILTED, config=None):
+    from drawing_drake.planning.heading import choose_heading_branches
     from drawing_drake.planning.ocp_problem import (
-        choose_heading_branches,
         initial_guess,
         make_problem,
     )
@@ -400,10 +400,8 @@ def _branched_problem(reference, tool_config=TILTED, config=None):
 
 def _guess(problem):
     """The planner's guess, psi on the problem's chosen branches."""
-    from drawing_drake.planning.ocp_problem import (
-        choose_heading_branches,
-        initial_guess,
-    )
+    from drawing_drake.planning.heading import choose_heading_branches
+    from drawing_drake.planning.ocp_problem import initial_guess
 
     z0, psi0 = initial_guess(dc.replace(problem, sign=None, turn=None))
     return z0, choose_heading_branches(
@@ -478,3 +476,65 @@ def test_a_reference_beyond_the_sample_limit_is_refused(monkeypatch):
     monkeypatch.setattr(ocp_problem, "MAX_SAMPLES", 400)
     with pytest.raises(PlanningError, match="501 samples.*at most 400.*split"):
         plan_stroke(paper_stroke(), TILTED, MODEL)
+
+
+@pytest.mark.parametrize(
+    "width_model, gamma",
+    [("paper", TILTED.gamma), ("swept", TILTED.gamma), ("paper", 0.0)],
+)
+def test_the_interior_point_method_reaches_the_scps_optimum(width_model, gamma):
+    # Two methods on one problem: the banded interior-point method (the
+    # default) and the SCP over Clarabel. The IPM stops at a duality gap
+    # of 1e-11 of the cost, so its optimum may only be lower, by the SCP's
+    # own 1e-9 stopping rule (the swept law's Gauss-Newton SCP stops 8e-9
+    # short at this size).
+    tool_config = ToolConfig(gamma=gamma)
+    plans = {
+        solver: plan_stroke(
+            SMALL,
+            tool_config,
+            MODEL,
+            config=PlannerConfig(
+                solver=solver, width_model=width_model, on_unreachable="warn"
+            ),
+        )
+        for solver in ("ipm", "scp")
+    }
+    ipm, scp = plans["ipm"].stats, plans["scp"].stats
+    assert ipm["status"] == "converged"
+    assert ipm["cost"] <= scp["cost"] * (1 + 1e-10)
+    assert ipm["cost"] == pytest.approx(scp["cost"], rel=2e-8)
+    assert plans["ipm"].plan.width == pytest.approx(
+        plans["scp"].plan.width, abs=2e-6
+    )
+
+
+def test_the_interior_point_method_keeps_every_bound_strictly():
+    # A nominal force above max_force pulls the force onto its bound: the
+    # interior-point iterates never reach it, so the plan keeps it
+    # strictly, within the 1e-8 relative accuracy of the optimum.
+    config = PlannerConfig(nominal_force=6.0, max_force=2.0)
+    plan = plan_stroke(SMALL, TILTED, MODEL, config=config).plan
+    assert plan.force.max() < 2.0
+    assert plan.force.max() > 2.0 - 1e-6  # Active: pressed to the limit.
+    assert plan.force.min() > config.min_force
+    assert np.max(np.abs(plan.vz)) < config.max_z_speed
+    heading_rate = np.abs(np.diff(plan.headings())) / plan.dt
+    assert heading_rate.max() < config.max_psi_rate
+
+
+def test_the_slew_limit_is_the_per_sample_recursion():
+    from drawing_drake.planning.heading import _slew_limited
+
+    rng = np.random.default_rng(11)
+    for trial in range(60):
+        q = np.cumsum(rng.normal(size=200) * (0.1, 1.0, 5.0)[trial % 3])
+        if trial % 4 == 0:
+            q = np.repeat(rng.normal(size=8) * 5, 25)  # Steps, flat runs.
+        step = (0.05, 0.5, 2.0)[trial % 3]
+        expected = q.copy()
+        for t in range(1, len(q)):
+            expected[t] = min(
+                max(q[t], expected[t - 1] - step), expected[t - 1] + step
+            )
+        assert np.allclose(_slew_limited(q, step), expected, rtol=0, atol=1e-9)

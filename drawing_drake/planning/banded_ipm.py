@@ -258,11 +258,12 @@ def _interior_point(stroke, z, psi):
     """(z, psi) strictly inside every bound, from a guess that keeps them
     (the heading guess turns at most 0.9 of the allowed rate): psi is
     pulled in from its bounds by a fortieth of a step's turn, z a hundredth
-    of the way to the nominal force."""
+    of the way to the middle of its force bounds."""
     c = stroke.problem.config
-    force = min(max(c.nominal_force, c.min_force), c.max_force)
-    nominal = (force - stroke.offset) / stroke.k_force
-    z = z + 0.01 * (nominal - z)
+    middle = (
+        0.5 * (c.min_force + c.max_force) - stroke.offset
+    ) / stroke.k_force
+    z = z + 0.01 * (middle - z)
     if stroke.free_psi:
         inset = min(
             0.025 * c.max_psi_rate * stroke.dt, 0.1 * stroke.problem.psi_max

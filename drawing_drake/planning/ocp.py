@@ -32,13 +32,13 @@ import numpy as np
 from drawing_drake import tool
 from drawing_drake.config import PlanningModelConfig, ToolConfig
 from drawing_drake.planning.banded_ipm import solve_banded_ipm
+from drawing_drake.planning.heading import choose_heading_branches
 from drawing_drake.planning.nlp import solve_nlp
 from drawing_drake.planning.nominal import predict_tip_depth
 from drawing_drake.planning.ocp_problem import (
     PlannerConfig,
     PlanningError,
     StrokeProblem,
-    choose_heading_branches,
     initial_guess,
     make_problem,
     reachability_problems,

@@ -12,30 +12,12 @@ import time
 import numpy as np
 from pydrake.solvers import ClarabelSolver, SolverOptions
 
+from drawing_drake.planning.banded_ipm import _clip_2x2, _width_derivatives
 from drawing_drake.planning.ocp_problem import (
     StrokeProblem,
     time_limit_error,
 )
 from drawing_drake.planning.program import MM, build_linear_part, check_result
-
-
-def _width_and_gradient(problem, d_mm, psi):
-    """W (m) and its partial derivatives in d (per mm) and psi."""
-    c_alpha, c_beta = problem.width_per_depth
-    d = d_mm / MM
-    if problem.config.width_model == "swept":
-        cos2, sin2 = np.cos(psi) ** 2, np.sin(psi) ** 2
-        root = np.sqrt(c_alpha**2 * cos2 + c_beta**2 * sin2)
-        width = d * root
-        dW_dd = root / MM
-        dW_dpsi = (
-            d * (c_beta**2 - c_alpha**2) * np.sin(psi) * np.cos(psi) / root
-        )
-    else:
-        width = c_alpha * d * np.cos(psi)
-        dW_dd = c_alpha * np.cos(psi) / MM
-        dW_dpsi = -c_alpha * d * np.sin(psi)
-    return width, dW_dd, dW_dpsi
 
 
 def _clarabel_options(tolerance: float = 1e-10) -> SolverOptions:
@@ -60,51 +42,31 @@ def _width_model_terms(problem, d_mm, psi, scale):
     2x2 block indefinite its negative eigenvalue is clipped, so the QP stays
     convex (Gauss-Newton's a a^T alone converges only linearly here: the
     widths near the corner keep residuals at the optimum). The swept law
-    uses Gauss-Newton.
+    uses Gauss-Newton. The width law's derivatives and the clipping are the
+    interior-point method's.
 
     Returns (H (n, 2, 2), b (n, 2), c (n,)) for 0.5 v'Hv + b'v + c.
     """
-    width, g_d, g_psi = _width_and_gradient(problem, d_mm, psi)
-    r = scale * (width - problem.reference.width)
-    a = scale * np.stack([g_d, g_psi], axis=1)
-    H = 2 * a[:, :, None] * a[:, None, :]
-    if problem.config.width_model == "paper":
-        c_alpha = problem.width_per_depth[0]
-        cross = -c_alpha * np.sin(psi) / MM  # d2W / dd_mm dpsi
-        curve = -c_alpha * d_mm / MM * np.cos(psi)  # d2W / dpsi2
-        H[:, 0, 1] += 2 * r * scale * cross
-        H[:, 1, 0] += 2 * r * scale * cross
-        H[:, 1, 1] += 2 * r * scale * curve
-        H = _psd_2x2(H)
+    width, g_d, g_psi, cross, curve = _width_derivatives(problem, d_mm, psi)
+    residual = width - problem.reference.width
+    r = scale * residual
+    w = 2 * scale * scale
+    # The swept law uses Gauss-Newton.
+    newton = residual * (problem.config.width_model == "paper")
+    p, q, s = _clip_2x2(
+        w * g_d * g_d,
+        w * (g_d * g_psi + newton * cross),
+        w * (g_psi * g_psi + newton * curve),
+    )
+    H = np.stack([np.stack([p, q], 1), np.stack([q, s], 1)], 1)
     v = np.stack([d_mm, psi], axis=1)
-    g = 2 * r[:, None] * a
+    g = 2 * r[:, None] * scale * np.stack([g_d, g_psi], axis=1)
     Hv = np.einsum("nij,nj->ni", H, v)
     b = g - Hv
     c0 = (
         r * r - np.einsum("ni,ni->n", g, v) + 0.5 * np.einsum("ni,ni->n", v, Hv)
     )
     return H, b, c0
-
-
-def _psd_2x2(H):
-    """Symmetric 2x2 blocks with negative eigenvalues clipped to zero."""
-    p, q, s = H[:, 0, 0], H[:, 0, 1], H[:, 1, 1]
-    mean = 0.5 * (p + s)
-    radius = np.sqrt((0.5 * (p - s)) ** 2 + q * q)
-    low, high = mean - radius, mean + radius
-    bad = low < 0
-    if not np.any(bad):
-        return H
-    # Eigenvector of the high eigenvalue: (q, high - p), or an axis.
-    vx = np.where(np.abs(q) > 1e-300, q, np.where(p >= s, 1.0, 0.0))
-    vy = np.where(np.abs(q) > 1e-300, high - p, np.where(p >= s, 0.0, 1.0))
-    norm = np.sqrt(vx * vx + vy * vy)
-    vx, vy = vx / norm, vy / norm
-    keep = np.maximum(high, 0.0)
-    projected = keep[:, None, None] * np.stack(
-        [np.stack([vx * vx, vx * vy], 1), np.stack([vx * vy, vy * vy], 1)], 1
-    )
-    return np.where(bad[:, None, None], projected, H)
 
 
 def _solve_working_set(solver, program, guess, options, points, problem):
