@@ -352,7 +352,7 @@ def main() -> int:
     parser.add_argument(
         "--sizes", type=int, nargs="+", default=[125, 250, 500, 1000]
     )
-    parser.add_argument("--solvers", nargs="+", default=["scp"])
+    parser.add_argument("--solvers", nargs="+", default=["ipm", "scp"])
     parser.add_argument("--json", help="write the table to this file")
     args = parser.parse_args()
     if args.scale_one:

@@ -17,7 +17,7 @@ where it is convex and its negative curvature is clipped per sample where
 it is not (the model stays convex and each step a descent); the step is
 cut to the fraction-to-boundary rule and backtracked on the barrier
 function. The barrier parameter falls superlinearly (mu <- mu^1.5) once
-each barrier problem is solved, until the duality gap is 1e-11 of the
+each barrier problem is solved, until the duality gap is 1e-10 of the
 cost, far inside the planner's 1e-8 relative accuracy.
 """
 
@@ -25,7 +25,7 @@ import math
 import time
 
 import numpy as np
-from scipy.linalg.lapack import dgbsv
+from scipy.linalg.lapack import dgbtrf, dgbtrs
 
 from drawing_drake.planning.ocp_problem import (
     PlanningError,
@@ -207,12 +207,12 @@ def _put(ab, a, b, shift, values):
         ab[2 * BAND - k, i : i + 4 * m : 4] += values
 
 
-def _newton_step(stroke, parts, sigma, gradient, scale):
-    """Solve the banded KKT system for (dz, dpsi) with the wear rows'
-    step zero; ``sigma`` the barrier's curvature per inequality row,
-    ``gradient`` the barrier function's gradient (z, psi), the cost
-    divided by ``scale``. Per sample the unknowns are (lambda, z, d,
-    psi): indices 0-3."""
+def _newton_system(stroke, parts, sigma, scale):
+    """The banded KKT matrix, factored: a function of the barrier
+    function's gradient (z, psi) that returns the step (dz, dpsi) with the
+    wear rows' step zero. ``sigma`` is the barrier's curvature per
+    inequality row, the cost divided by ``scale``. Per sample the unknowns
+    are (lambda, z, d, psi): indices 0-3."""
     n = stroke.n
     g_z, g_psi, g_d, h_zz, h_pp, h_dd, h_dp = parts
     ab = np.zeros((3 * BAND + 1, 4 * n))
@@ -241,17 +241,20 @@ def _newton_step(stroke, parts, sigma, gradient, scale):
     _put(ab, 2, 0, 0, np.ones(n))
     _put(ab, 0, 2, 1, -np.ones(n - 1))
     _put(ab, 0, 1, 1, -stroke.gain * stroke.k_force)
-    rhs = np.zeros(4 * n)
-    rhs[1::4] = -gradient[0]
-    rhs[3::4] = -gradient[1]
-    rhs[2::4] = -g_d
-    _, _, step, info = dgbsv(BAND, BAND, ab, rhs, overwrite_ab=1, overwrite_b=1)
+    lu, pivots, info = dgbtrf(ab, BAND, BAND, overwrite_ab=1)
     if info != 0:
         raise PlanningError(
             f"the interior-point solver's Newton system is singular (LAPACK "
-            f"dgbsv info {info}), {n} samples."
+            f"dgbtrf info {info}), {n} samples."
         )
-    return step[1::4], step[3::4] if stroke.free_psi else np.zeros(n)
+
+    def solve(g_z, g_psi):
+        rhs = np.zeros(4 * n)
+        rhs[1::4], rhs[2::4], rhs[3::4] = -g_z, -g_d, -g_psi
+        step, _ = dgbtrs(lu, BAND, BAND, rhs, pivots, overwrite_b=1)
+        return step[1::4], step[3::4] if stroke.free_psi else np.zeros(n)
+
+    return solve
 
 
 def _interior_point(stroke, z, psi):
@@ -301,7 +304,7 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
     scale = max(stroke.cost(z, psi), 1e-300)
     m = 2 * len(stroke.lower)
     mu = 0.1 / m
-    mu_final = 1e-11 / m
+    mu_final = 1e-10 / m
 
     def slacks(z, psi):
         value = stroke.rows(z, psi)
@@ -331,22 +334,23 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
         if limit is not None and elapsed > limit:
             raise time_limit_error(limit, "ipm", iteration - 1, elapsed)
         parts = [p / scale for p in stroke.model(z, psi)]
-        sigma = yl / sl + yu / su
-        # The barrier terms' gradient, d(-mu log s) / d row, pulled back.
-        push_z, push_psi = stroke.pull(mu / su - mu / sl)
-        g_z, g_psi = parts[0] + push_z, parts[1] + push_psi
-        dz, dpsi = _newton_step(stroke, parts, sigma, (g_z, g_psi), scale)
-        # The wear rows' multiplier terms vanish on the step (it keeps
-        # them), so the barrier function's slope along it is this.
-        slope = g_z @ dz + g_psi @ dpsi + parts[2] @ _depth_step(stroke, dz)
-        decrement = -slope
-        if decrement <= max(0.1 * m * mu, 1e-14):
-            # This barrier problem is solved: the last, or the next.
-            if mu <= mu_final:
-                status = "converged"
+        solve = _newton_system(stroke, parts, yl / sl + yu / su, scale)
+        while True:
+            # The barrier terms' gradient, d(-mu log s) / d row, pulled back.
+            push_z, push_psi = stroke.pull(mu / su - mu / sl)
+            g_z, g_psi = parts[0] + push_z, parts[1] + push_psi
+            dz, dpsi = solve(g_z, g_psi)
+            # The wear rows' multiplier terms vanish on the step (it keeps
+            # them), so the barrier function's slope along it is this.
+            slope = g_z @ dz + g_psi @ dpsi + parts[2] @ _depth_step(stroke, dz)
+            if -slope > max(0.1 * m * mu, 1e-14) or mu <= mu_final:
                 break
+            # This barrier problem is solved: on to the next, on the same
+            # matrix (mu only moves the gradient).
             mu = max(mu_final, min(0.2 * mu, mu**1.5))
-            continue
+        if -slope <= max(0.1 * m * mu, 1e-14):
+            status = "converged"
+            break
         dv = stroke.rows(dz, dpsi)
         # The dual step that goes with it (complementarity linearised).
         dyl = mu / sl - yl - yl / sl * dv
