@@ -343,12 +343,14 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
             # The wear rows' multiplier terms vanish on the step (it keeps
             # them), so the barrier function's slope along it is this.
             slope = g_z @ dz + g_psi @ dpsi + parts[2] @ _depth_step(stroke, dz)
-            if -slope > max(0.1 * m * mu, 1e-14) or mu <= mu_final:
+            if -slope > 0.1 * m * mu or mu <= mu_final:
                 break
             # This barrier problem is solved: on to the next, on the same
             # matrix (mu only moves the gradient).
             mu = max(mu_final, min(0.2 * mu, mu**1.5))
-        if -slope <= max(0.1 * m * mu, 1e-14):
+        if -slope <= 1e-13:
+            # The last barrier problem solved to round-off: its point is
+            # then accurate too, not only its cost.
             status = "converged"
             break
         dv = stroke.rows(dz, dpsi)
