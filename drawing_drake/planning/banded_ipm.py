@@ -320,7 +320,7 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
     def largest_step(value, change, tau):
         """The largest alpha <= 1 keeping value + alpha change >= (1 - tau)
         value (value > 0)."""
-        falling = change < -1e-300 * value
+        falling = change < 0
         if not np.any(falling):
             return 1.0
         return min(1.0, float(np.min(tau * value[falling] / -change[falling])))
@@ -342,7 +342,12 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
             dz, dpsi = solve(g_z, g_psi)
             # The wear rows' multiplier terms vanish on the step (it keeps
             # them), so the barrier function's slope along it is this.
-            slope = g_z @ dz + g_psi @ dpsi + parts[2] @ _depth_step(stroke, dz)
+            # Sums of products, not BLAS dots: OpenBLAS threads a dot
+            # over 10,000 entries, which cost 10-20 ms a call on 2 shared
+            # cores (10k samples planned in 2 s instead of 0.6 s).
+            slope = np.sum(
+                g_z * dz + g_psi * dpsi + parts[2] * _depth_step(stroke, dz)
+            )
             if -slope > 0.1 * m * mu or mu <= mu_final:
                 break
             # This barrier problem is solved: on to the next, on the same

@@ -256,7 +256,7 @@ def solve_nlp(
             f"{status}, {result.get_solution_result()}, after {iterations} "
             f"iterations; {size}. Check the reference's reachability and "
             "the planner's bounds (force, z speed, psi rate), or plan with "
-            "the default solver (scp)."
+            "the default solver (ipm)."
         )
     x = result.get_x_val()
     broken = bound_violations(program, x)

@@ -1,26 +1,28 @@
 """The stroke planner: the condensed OCP (``ocp_problem``) planned by one of
-three solvers, on one MathematicalProgram (``program``), all from the same
-initial guess (``initial_guess`` or a warm start, after
-``choose_heading_branches``):
+four solvers, all from the same initial guess (``initial_guess`` or a warm
+start, after ``heading.choose_heading_branches``):
 
 - ``ipm`` (default, ``banded_ipm.py``): a primal-dual interior-point
-  method whose Newton step is one banded solve, O(N).
+  method on the problem's own arrays, whose Newton step is one banded
+  LAPACK solve, O(N); it keeps every bound strictly.
 - ``scp`` (``scp.py``): Gauss-Newton sequential convex programming over
-  Clarabel.
+  Clarabel, on one MathematicalProgram (``program``).
 - ``snopt`` and ``ipopt`` (``nlp.py``): the NLP with the width terms as
   symbolic costs, solved by SNOPT (full-memory quasi-Newton Hessian) or
   IPOPT (200 limited-memory updates, exact bounds). The plan is theirs:
   their own status and iterations go into the stats, and a failure raises
-  PlanningError with that status; the SCP is never run for them. They are
-  far slower than the SCP, whose per-sample Newton models see the cost's
-  curvature (five decades) at once while their quasi-Newton Hessians must
+  PlanningError with that status; no other solver is run for them. They
+  are far slower than the IPM and the SCP, whose per-sample Newton
+  models see the cost's curvature (five decades) at once while their
+  quasi-Newton Hessians must
   learn it: SNOPT takes 0.1 s at N = 50 and 0.7-0.8 s at N = 100, IPOPT
   6 s at N = 50 and fails at N = 100 (docs/planning.md, measured with
   scripts/bench_nlp.py).
 
 ``planner.time_limit`` bounds every solver's wall time; reaching it raises
-PlanningError naming the limit. scripts/bench_ocp.py compares the SCP with
-CasADi + IPOPT (exact Hessian) on the same problem.
+PlanningError naming the limit. scripts/bench_ocp.py compares the IPM and
+the SCP with CasADi + FATROP and + IPOPT (exact Hessians) on the same
+problem.
 """
 
 import dataclasses as dc
