@@ -18,7 +18,8 @@ it is not (the model stays convex and each step a descent); the step is
 cut to the fraction-to-boundary rule and backtracked on the barrier
 function. The barrier parameter falls superlinearly (mu <- mu^1.5) once
 each barrier problem is solved, until the duality gap is 1e-10 of the
-cost, far inside the planner's 1e-8 relative accuracy.
+cost (far inside the planner's 1e-8 relative accuracy) and the last
+Newton decrement 1e-13, so that the point is accurate too.
 """
 
 import math

@@ -43,8 +43,8 @@ from drawing_drake.stroke import ReferenceStroke
 SOLVERS = ("ipm", "scp", "snopt", "ipopt")
 #: The most samples one problem may have. Time and memory grow linearly:
 #: on 2 shared cores, 100k samples (13 min of drawing at dt = 8 ms) plan in
-#: 43-52 s and 0.9 GB (scripts/bench_ocp.py --scale); beyond this limit a
-#: stroke is planned in pieces.
+#: 3.6-3.7 s and 0.31 GB with the default solver (scripts/bench_ocp.py
+#: --scale); beyond this limit a stroke is planned in pieces.
 MAX_SAMPLES = 120_000
 WIDTH_MODELS = ("paper", "swept")
 
