@@ -311,12 +311,14 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
         value = stroke.rows(z, psi)
         return value - stroke.lower, stroke.upper - value
 
-    def barrier(z, psi, mu):
+    def barrier(z, psi):
+        """The barrier function's two parts, (cost / scale, sum log s):
+        its value is the first minus mu times the second."""
         low, high = slacks(z, psi)
         if low.min() <= 0 or high.min() <= 0:
-            return math.inf
+            return math.inf, 0.0
         logs = np.sum(np.log(low)) + np.sum(np.log(high))
-        return stroke.cost(z, psi) / scale - mu * logs
+        return stroke.cost(z, psi) / scale, logs
 
     def largest_step(value, change, tau):
         """The largest alpha <= 1 keeping value + alpha change >= (1 - tau)
@@ -328,6 +330,7 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
 
     sl, su = slacks(z, psi)
     yl, yu = mu / sl, mu / su
+    here = barrier(z, psi)
     status = "iteration limit"
     max_iterations = 50 * problem.config.max_iterations
     for iteration in range(1, max_iterations + 1):  # noqa: B007
@@ -365,10 +368,10 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
         dyu = mu / su - yu + yu / su * dv
         tau = max(0.99, 1 - mu)
         alpha = min(largest_step(sl, dv, tau), largest_step(su, -dv, tau))
-        before = barrier(z, psi, mu)
+        before = here[0] - mu * here[1]
         while alpha > 1e-12:
-            after = barrier(z + alpha * dz, psi + alpha * dpsi, mu)
-            if after <= before + 1e-4 * alpha * slope:
+            trial = barrier(z + alpha * dz, psi + alpha * dpsi)
+            if trial[0] - mu * trial[1] <= before + 1e-4 * alpha * slope:
                 break
             alpha *= 0.5
         else:
@@ -380,7 +383,7 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
                 f"{iteration} (mu = {mu:.1e}), {stroke.n} samples; try "
                 "planner.solver = snopt."
             )
-        z, psi = z + alpha * dz, psi + alpha * dpsi
+        z, psi, here = z + alpha * dz, psi + alpha * dpsi, trial
         sl, su = slacks(z, psi)
         alpha_dual = min(largest_step(yl, dyl, tau), largest_step(yu, dyu, tau))
         # Kept within a factor 1e10 of the central path (mu / s).
