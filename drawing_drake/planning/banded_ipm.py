@@ -118,6 +118,12 @@ class _Stroke:
             slice(i, j) for i, j in zip(ends[:-1], ends[1:], strict=True)
         ]
         self.lower, self.upper = np.concatenate(lower), np.concatenate(upper)
+        # The Newton matrix's constant part, the wear rows: row t ties d_t
+        # to d_{t-1} and z_{t-1}; row 0 fixes d_0.
+        self.wear_rows = np.zeros((3 * BAND + 1, 4 * n))
+        _put(self.wear_rows, 2, 0, 0, np.ones(n))
+        _put(self.wear_rows, 0, 2, 1, -np.ones(n - 1))
+        _put(self.wear_rows, 0, 1, 1, -self.gain * self.k_force)
 
     def depth(self, z):
         force = self.k_force * z[:-1] + self.offset[:-1]
@@ -216,7 +222,7 @@ def _newton_system(stroke, parts, sigma, scale):
     are (lambda, z, d, psi): indices 0-3."""
     n = stroke.n
     g_z, g_psi, g_d, h_zz, h_pp, h_dd, h_dp = parts
-    ab = np.zeros((3 * BAND + 1, 4 * n))
+    ab = stroke.wear_rows.copy()
     blocks = stroke.blocks
     # The diagonals of C' diag(sigma) C, C the inequality rows.
     diag_z = h_zz + sigma[blocks[0]]
@@ -238,10 +244,6 @@ def _newton_system(stroke, parts, sigma, scale):
         _put(ab, 3, 3, 0, h_pp)
     _put(ab, 2, 2, 0, h_dd)
     _put(ab, 3, 2, 0, h_dp)
-    # Wear rows: row t ties d_t to d_{t-1} and z_{t-1}; row 0 fixes d_0.
-    _put(ab, 2, 0, 0, np.ones(n))
-    _put(ab, 0, 2, 1, -np.ones(n - 1))
-    _put(ab, 0, 1, 1, -stroke.gain * stroke.k_force)
     lu, pivots, info = dgbtrf(ab, BAND, BAND, overwrite_ab=1)
     if info != 0:
         raise PlanningError(

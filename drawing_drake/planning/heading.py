@@ -175,13 +175,21 @@ def _feasible_heading(guess, tangent, psi_max, step):
         r = intersect(get(reach[t], t), dilate(get(reach[t + 1], t + 1)))
         reach[t] = None if is_full(r, t) else r
         t -= 1
-    fast = np.array([r is None for r in reach]) & easy
-    stop = np.minimum.accumulate(np.where(fast, n, index)[::-1])[::-1]
+    # Along a run of easy samples the path is the guess clipped to the
+    # branch it is on, limited to a step per sample, wherever that stays in
+    # the reach: then it is also the point of the reach nearest the guess.
+    # Only the samples whose reach is not full are checked, in Python.
+    partial = np.flatnonzero([r is not None for r in reach])
     path = np.empty(n)
     t = 0
     while t < n:
-        if t > 0 and fast[t]:
-            end = int(stop[t])
+        if t > 0 and easy[t]:
+            end = int(hard[t])
+            first = np.searchsorted(partial, t)
+            if first < len(partial) and partial[first] < end:
+                # A reach to check: short pieces, since a failed check
+                # throws away the rest of the piece.
+                end = min(end, max(t + 64, int(partial[first])))
             if merged:
                 lo = centre[t:end] + (k0[t:end] - 3) * math.pi - psi_max
                 hi = centre[t:end] + (k0[t:end] + 3) * math.pi + psi_max
@@ -192,9 +200,18 @@ def _feasible_heading(guess, tangent, psi_max, step):
             target = np.concatenate(
                 [[path[t - 1]], np.clip(guess[t:end], lo, hi)]
             )
-            path[t:end] = _slew_limited(target, step)[1:]
-            t = end
-            continue
+            candidate = _slew_limited(target, step)[1:]
+            held = end
+            checks = partial[first:]
+            for j in checks[: np.searchsorted(checks, end)]:
+                value = candidate[j - t]
+                if not any(a <= value <= b for a, b in reach[j]):
+                    held = int(j)
+                    break
+            path[t:held] = candidate[: held - t]
+            t = held
+            if t == end:
+                continue
         window = get(reach[t], t)
         if t > 0:
             window = intersect(
