@@ -58,6 +58,12 @@ def _feasible_heading(guess, tangent, psi_max, step):
     Each sample allows the intervals tangent + pi/2 + k pi +- psi_max; the
     headings reachable from the start (forward) and able to go on to the
     end (backward) are intersected, then the path is picked greedily.
+    Where the allowed set moves by at most a step per sample and keeps its
+    branches, a reach that is the whole allowed set stays so: those runs
+    are skipped, and along them the greedy path is the guess clipped to
+    its branch and limited to a step per sample (``_slew_limited``), in
+    numpy. Only near corners, where the reach is not the whole set, is it
+    computed sample by sample.
     """
     n = len(guess)
 

@@ -43,7 +43,7 @@ from drawing_drake.stroke import ReferenceStroke
 SOLVERS = ("ipm", "scp", "snopt", "ipopt")
 #: The most samples one problem may have. Time and memory grow linearly:
 #: on 2 shared cores, 100k samples (13 min of drawing at dt = 8 ms) plan in
-#: 3.6-3.7 s and 0.31 GB with the default solver (scripts/bench_ocp.py
+#: 3.5-3.7 s and 0.31-0.34 GB with the default solver (scripts/bench_ocp.py
 #: --scale); beyond this limit a stroke is planned in pieces.
 MAX_SAMPLES = 120_000
 WIDTH_MODELS = ("paper", "swept")
