@@ -351,7 +351,7 @@ def test_plan_bad_input_exits_2_and_writes_nothing(
     assert not out.exists()
 
 
-@pytest.mark.parametrize("solver", ["scp", "snopt"])
+@pytest.mark.parametrize("solver", ["ipm", "scp", "snopt"])
 def test_plan_time_limit_is_one_line_exit_2_and_no_file(
     tmp_path, capsys, solver
 ):
