@@ -40,11 +40,11 @@ from drawing_drake.planning.nominal import rate_limited
 from drawing_drake.planning.surface_map import SurfaceMap
 from drawing_drake.stroke import ReferenceStroke
 
-SOLVERS = ("scp", "snopt", "ipopt")
+SOLVERS = ("ipm", "scp", "snopt", "ipopt")
 #: The most samples one problem may have. Time and memory grow linearly:
 #: on 2 shared cores, 100k samples (13 min of drawing at dt = 8 ms) plan in
-#: 43-52 s and 0.9 GB (scripts/bench_ocp.py --scale); beyond this limit a
-#: stroke is planned in pieces.
+#: 3.5-3.7 s and 0.31-0.34 GB with the default solver (scripts/bench_ocp.py
+#: --scale); beyond this limit a stroke is planned in pieces.
 MAX_SAMPLES = 120_000
 WIDTH_MODELS = ("paper", "swept")
 
@@ -68,8 +68,9 @@ def time_limit_error(
 class PlannerConfig:
     """The OCP's weights, bounds and solver."""
 
-    # scp (Gauss-Newton over Clarabel), snopt or ipopt.
-    solver: str = "scp"
+    # ipm (the banded interior-point method), scp (Gauss-Newton over
+    # Clarabel), snopt or ipopt.
+    solver: str = "ipm"
     # "paper" (max law) or "swept" (the ellipse's exact extent).
     width_model: str = "paper"
     # Width tolerance sigma_W (m): the cost's unit of width error.
@@ -345,125 +346,6 @@ def reachability_problems(problem: StrokeProblem) -> list[str]:
             f"({narrow.size} of {len(reference)} samples too narrow)"
         )
     return found
-
-
-def choose_heading_branches(problem: StrokeProblem, psi, heading=None):
-    """The problem with each sample's psi sign and half turns chosen.
-
-    From the guess ``psi`` (>= 0): the pencil's heading tangent + psi +
-    pi/2, taken modulo a half turn and spread to the allowed turning rate,
-    gives one continuous heading; each sample's branch is read off it (the
-    sign of its psi and how many half turns it is from the tangent's). The
-    branches are then consistent along the whole stroke, and through the
-    paper's corner the heading turns by about 18 deg, not 90.
-
-    ``heading``, when given (a warm start's), is used instead of the one
-    built from ``psi``.
-
-    Returns (problem, psi0): the problem with ``sign`` and ``turn``, and
-    the guess's |psi| on those branches, within [0, psi_max].
-    """
-    if problem.psi_max == 0:
-        return problem, psi
-    tangent = np.unwrap(problem.reference.tangent_headings())
-    if heading is None:
-        raw = tangent + psi + math.pi / 2
-        steps = (np.diff(raw) + math.pi / 2) % math.pi - math.pi / 2
-        heading = raw[0] + np.concatenate([[0.0], np.cumsum(steps)])
-    heading = _feasible_heading(
-        heading,
-        tangent,
-        problem.psi_max,
-        0.9 * problem.config.max_psi_rate * problem.dt,
-    )
-    relative = heading - tangent - math.pi / 2
-    half_turns = np.round(relative / math.pi)
-    reduced = relative - half_turns * math.pi
-    sign = np.where(reduced >= 0, 1.0, -1.0)
-    turn = np.diff(tangent) + np.diff(half_turns) * math.pi
-    psi0 = np.clip(np.abs(reduced), 0.0, problem.psi_max)
-    return dc.replace(problem, sign=sign, turn=turn), psi0
-
-
-def _feasible_heading(guess, tangent, psi_max, step):
-    """The heading nearest ``guess`` that keeps |psi| <= psi_max (modulo
-    the ellipse's symmetries) and turns at most ``step`` per sample.
-
-    Each sample allows the intervals tangent + pi/2 + k pi +- psi_max; the
-    headings reachable from the start (forward) and able to go on to the
-    end (backward) are intersected, then the path is picked greedily.
-    """
-    n = len(guess)
-
-    def allowed(t, near=None):
-        """Sample t's intervals; with ``near`` (lo, hi), only those that
-        may meet it (and one more each side), which changes no
-        intersection with it but keeps each step's work constant."""
-        centre = tangent[t] + math.pi / 2
-        k0 = round((guess[t] - centre) / math.pi)
-        first, last = k0 - 3, k0 + 3
-        if near is not None:
-            low = (near[0] - psi_max - centre) / math.pi
-            high = (near[1] + psi_max - centre) / math.pi
-            first = max(first, math.floor(low) - 1)
-            last = min(last, math.ceil(high) + 1)
-        return [
-            (centre + k * math.pi - psi_max, centre + k * math.pi + psi_max)
-            for k in range(first, last + 1)
-        ]
-
-    # Fast paths for one interval, the usual case: the same results.
-    def merge(intervals):
-        if len(intervals) < 2:
-            return list(intervals)
-        out = []
-        for lo, hi in sorted(intervals):
-            if out and lo <= out[-1][1]:
-                out[-1] = (out[-1][0], max(out[-1][1], hi))
-            else:
-                out.append((lo, hi))
-        return out
-
-    def intersect(a, b):
-        # Both sorted, none overlapping: one sweep finds every overlap.
-        out = []
-        i = j = 0
-        while i < len(a) and j < len(b):
-            lo, hi = max(a[i][0], b[j][0]), min(a[i][1], b[j][1])
-            if lo <= hi:
-                out.append((lo, hi))
-            if a[i][1] < b[j][1]:
-                i += 1
-            else:
-                j += 1
-        return merge(out)
-
-    def dilate(a):
-        if len(a) == 1:
-            return [(a[0][0] - step, a[0][1] + step)]
-        return merge([(lo - step, hi + step) for lo, hi in a])
-
-    reach = [allowed(0)]
-    for t in range(1, n):
-        grown = dilate(reach[-1])
-        near = (grown[0][0], grown[-1][1])
-        reach.append(intersect(grown, allowed(t, near)))
-        if not reach[-1]:
-            return guess  # No feasible path; the solver will say so.
-    for t in range(n - 2, -1, -1):
-        reach[t] = intersect(reach[t], dilate(reach[t + 1]))
-    path = np.empty(n)
-    window = reach[0]
-    for t in range(n):
-        best = None
-        for lo, hi in window:
-            value = min(max(guess[t], lo), hi)
-            if best is None or abs(value - guess[t]) < abs(best - guess[t]):
-                best = value
-        path[t] = best
-        if t + 1 < n:
-            window = intersect(reach[t + 1], [(best - step, best + step)])
-    return path
 
 
 def initial_guess(problem: StrokeProblem):
