@@ -117,8 +117,8 @@ CATALOG = (
         "width",
         ("force_exponent", "speed_exponent"),
         (1.0, 0.0),
-        (0.2, -1.0),
-        (4.0, 3.0),
+        (0.2, -2.0),
+        (6.0, 5.0),
         (0.1, 0.1),
     ),
     Effect(

@@ -8,8 +8,8 @@ wear d_{t+1} = d_t + K_d L_t F(z_t) as equality rows; and box bounds on z,
 psi, z's steps and the heading's steps. Ordered per sample as
 (lambda_t, z_t, d_t, psi_t), lambda_t the multiplier of the wear row
 that ends at sample t, the Newton system is banded with 4 diagonals each
-side, so one LAPACK banded
-solve (``scipy.linalg.solve_banded``) costs O(N).
+side, so one LAPACK banded factor-solve (``dgbtrf``, ``dgbtrs``) costs
+O(N).
 
 Every iterate keeps the wear rows (to round-off) and stays strictly inside
 every bound, so a plan never breaks one. The width law's Hessian is exact
