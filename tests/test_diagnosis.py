@@ -390,8 +390,7 @@ def test_noise_white_or_correlated_is_no_ripple(kind, parameter):
             runs = [_ar1(rng, 400, parameter, 5e-6) for _ in range(6)]
         else:
             runs = [
-                _averaged_profiles(rng, 400, parameter, 5e-6)
-                for _ in range(6)
+                _averaged_profiles(rng, 400, parameter, 5e-6) for _ in range(6)
             ]
         ripple = gap.ripple([gap.summarise(r) for r in runs], 5e-6)
         assert ripple["ratio"] < gap.RIPPLE_RATIO
