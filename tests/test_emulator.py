@@ -62,7 +62,10 @@ def test_ur_rtde_reads_the_emulated_arm(controller):
         assert receiver.getSafetyMode() == 1  # NORMAL
         start = receiver.getTimestamp()
         time.sleep(0.5)
-        assert receiver.getTimestamp() - start == pytest.approx(0.5, abs=0.1)
+        # The controller's clock ticks with its loop: never ahead of the
+        # wall clock, and behind it only when the host stalls the emulator
+        # (0.38 s of 0.5 under four busy processes on two cores).
+        assert 0.25 <= receiver.getTimestamp() - start <= 0.6
         pose = receiver.getActualTCPPose()
         assert len(pose) == 6 and all(math.isfinite(v) for v in pose)
     finally:
