@@ -538,3 +538,37 @@ def test_the_slew_limit_is_the_per_sample_recursion():
                 max(q[t], expected[t - 1] - step), expected[t - 1] + step
             )
         assert np.allclose(_slew_limited(q, step), expected, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("width_model", ["swept", "paper"])
+def test_an_equal_width_corner_turns_the_short_way(width_model):
+    # 0.95 mm on both legs of a right angle: |psi| ~ 40 deg either side, so
+    # the pencil turns 10 deg through the corner (psi's mirror), not 80
+    # through psi = 90 deg, where the swept ellipse draws 0.70 mm.
+    reference = paper_stroke(widths=(0.95e-3, 0.95e-3), leg=0.015)
+    config = PlannerConfig(width_model=width_model)
+    plan = plan_stroke(reference, TILTED, MODEL, config=config).plan
+    corner = int(np.argmin(np.hypot(reference.x - 0.065, reference.y - 0.10)))
+    far = np.abs(np.arange(len(reference)) - corner) > 20
+    far[:20] = False  # The tip wears in.
+    error = plan.width[far] - reference.width[far]
+    assert np.sqrt(np.mean(error**2)) < 5e-6
+    turned = np.ptp(plan.headings()[corner - 40 : corner + 40])
+    assert turned < math.radians(30)
+
+
+def test_the_sign_search_is_the_full_viterbi_recursion():
+    from drawing_drake.planning.heading import _viterbi_signs
+
+    rng = np.random.default_rng(5)
+    for trial in range(40):
+        n = int(rng.integers(2, 300))
+        cost = rng.random((2, 2, n - 1)) ** 4
+        if trial % 2:
+            cost[0, 0] = cost[1, 1] = 1e-3 * rng.random(n - 1)  # Long runs.
+        total = np.zeros(2)
+        for t in range(n - 1):
+            total = np.min(total[:, None] + cost[:, :, t], axis=0)
+        sign = _viterbi_signs(cost)
+        found = cost[sign[:-1], sign[1:], np.arange(n - 1)].sum()
+        assert found == pytest.approx(total.min(), rel=1e-12, abs=1e-15)

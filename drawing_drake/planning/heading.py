@@ -33,9 +33,7 @@ def choose_heading_branches(problem, psi, heading=None):
         return problem, psi
     tangent = np.unwrap(problem.reference.tangent_headings())
     if heading is None:
-        raw = tangent + psi + math.pi / 2
-        steps = (np.diff(raw) + math.pi / 2) % math.pi - math.pi / 2
-        heading = raw[0] + np.concatenate([[0.0], np.cumsum(steps)])
+        heading = _guess_heading(tangent, psi)
     heading = _feasible_heading(
         heading,
         tangent,
@@ -49,6 +47,83 @@ def choose_heading_branches(problem, psi, heading=None):
     turn = np.diff(tangent) + np.diff(half_turns) * math.pi
     psi0 = np.clip(np.abs(reduced), 0.0, problem.psi_max)
     return dc.replace(problem, sign=sign, turn=turn), psi0
+
+
+def _wrap(angle):
+    """``angle`` (rad) modulo a half turn, in [-pi/2, pi/2)."""
+    return (angle + math.pi / 2) % math.pi - math.pi / 2
+
+
+def _guess_heading(tangent, psi):
+    """The unwrapped heading (rad) through tangent + pi/2 +- psi (modulo a
+    half turn) whose steps have the least sum of squares.
+
+    Each sample may take either sign of ``psi`` (>= 0): a 2-state Viterbi
+    search over the signs, each step taken modulo a half turn. Through a
+    corner the pencil then turns the short way for the widths either side
+    (10 deg, not 80, for 0.95 mm on both legs of a right angle).
+    """
+    n = len(psi)
+    centre = tangent + math.pi / 2
+    heading = np.stack([centre + psi, centre - psi])  # By sign index 0: +.
+    # cost[a, b]: the step from sign a at t to sign b at t + 1, squared.
+    cost = _wrap(heading[None, :, 1:] - heading[:, None, :-1]) ** 2
+    chosen = heading[_viterbi_signs(cost), np.arange(n)]
+    steps = _wrap(np.diff(chosen))
+    return chosen[0] + np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def _viterbi_signs(cost):
+    """The sign indices (0: +, 1: -), (N + 1,), of the least total
+    ``cost`` (2, 2, N): cost[a, b, t] from sign a at t to b at t + 1.
+
+    With D = V(+) - V(-), the difference of the costs to come, a sample
+    keeps both states' predecessors (+ from +, - from -) while
+    cost[1, 1] - cost[0, 1] <= D <= cost[1, 0] - cost[0, 0], and D then
+    grows by cost[0, 0] - cost[1, 1]: such runs are checked in numpy and
+    only the samples where a predecessor switches are stepped in Python.
+    """
+    n = cost.shape[2] + 1
+    keep, switch_high = cost[0, 0], cost[1, 0] - cost[0, 0]
+    switch_low = cost[1, 1] - cost[0, 1]
+    drift = keep - cost[1, 1]
+    # Per step: where + comes from - and where - comes from +.
+    from_minus = np.zeros(n - 1, dtype=bool)
+    from_plus = np.zeros(n - 1, dtype=bool)
+    d, t, width = 0.0, 0, 64
+    while t < n - 1:
+        stop = min(n - 1, t + width)
+        ahead = d + np.concatenate([[0.0], np.cumsum(drift[t : stop - 1])])
+        bad = np.flatnonzero(
+            (ahead > switch_high[t:stop]) | (ahead < switch_low[t:stop])
+        )
+        if not bad.size:
+            d = float(ahead[-1] + drift[stop - 1])
+            t, width = stop, 2 * width
+            continue
+        t += int(bad[0])
+        d = float(ahead[bad[0]])
+        # One Viterbi step in full: V(+) = D, V(-) = 0.
+        plus = min(d + cost[0, 0, t], float(cost[1, 0, t]))
+        minus = min(d + cost[0, 1, t], float(cost[1, 1, t]))
+        from_minus[t] = cost[1, 0, t] < d + cost[0, 0, t]
+        from_plus[t] = d + cost[0, 1, t] < cost[1, 1, t]
+        d = plus - minus
+        t, width = t + 1, 64
+    sign = np.zeros(n, dtype=np.intp)
+    sign[-1] = 0 if d <= 0 else 1
+    # Back from the end: the sign holds but where its predecessor switches.
+    switches = np.flatnonzero(from_minus | from_plus)
+    end = n - 1
+    for t in switches[::-1]:
+        sign[t + 1 : end] = sign[end]
+        if (from_minus if sign[t + 1] == 0 else from_plus)[t]:
+            sign[t] = 1 - sign[t + 1]
+        else:
+            sign[t] = sign[t + 1]
+        end = t
+    sign[:end] = sign[end]
+    return sign
 
 
 def _feasible_heading(guess, tangent, psi_max, step):
