@@ -4,7 +4,8 @@ The ellipse is the same under psi -> -psi and a half turn, so the pencil's
 heading is tangent + sign psi + pi/2 + k pi. Choosing sign and k before
 solving (from a heading path that keeps |psi| <= psi_max and turns no
 faster than allowed) makes the heading rate linear in psi; through the
-paper's corner the pencil then turns about 18 deg, not 90.
+paper's corner the pencil then turns about 18 deg, not 90, and through an
+equal-width one (0.95 mm both legs) 10 deg, not 80.
 """
 
 import dataclasses as dc
@@ -16,12 +17,13 @@ import numpy as np
 def choose_heading_branches(problem, psi, heading=None):
     """The problem with each sample's psi sign and half turns chosen.
 
-    From the guess ``psi`` (>= 0): the pencil's heading tangent + psi +
-    pi/2, taken modulo a half turn and spread to the allowed turning rate,
-    gives one continuous heading; each sample's branch is read off it (the
-    sign of its psi and how many half turns it is from the tangent's). The
-    branches are then consistent along the whole stroke, and through the
-    paper's corner the heading turns by about 18 deg, not 90.
+    From the guess ``psi`` (>= 0): the pencil's heading tangent +- psi +
+    pi/2, each sample's sign the one of least summed squared heading steps
+    (each modulo a half turn; ``_guess_heading``), spread to the allowed
+    turning rate, gives one continuous heading; each sample's branch is
+    read off it (the sign of its psi and how many half turns it is from
+    the tangent's). The branches are then consistent along the whole
+    stroke, and a corner turns the short way for the widths either side.
 
     ``heading``, when given (a warm start's), is used instead of the one
     built from ``psi``.
