@@ -13,6 +13,8 @@ from drawing_drake.cli import main
 from drawing_drake.config import ToolConfig
 from drawing_drake.diagnosis import catalog, fitting, gap, sections
 from drawing_drake.diagnosis.diagnose import (
+    _diagnose_stage,
+    _folds,
     check_effect_names,
     diagnose,
     explains,
@@ -140,6 +142,50 @@ def test_width_effect_fits_recover_their_parameters(name, kwargs, tolerance):
     for key, allowed in tolerance.items():
         assert params[key] == pytest.approx(kwargs.get(key, 0.0), abs=allowed)
     assert fit.values["K_d"] == pytest.approx(1.0e-3, rel=0.1)
+
+
+def _runs_at_speeds(width_kwargs, noise=2e-6, seed=0):
+    """Six lines at 10-40 mm/s, each pressing 2 N; widths by
+    ``predict_width`` with ``width_kwargs``."""
+    rng = np.random.default_rng(seed)
+    runs = []
+    for k, speed in enumerate((0.010, 0.016, 0.022, 0.028, 0.034, 0.040)):
+        run = _synthetic_run(k, gamma=math.radians(50), speed=speed)
+        run.force = catalog.predict_force(run, -2000.0, 0.0)
+        run.width = catalog.predict_width(
+            run, 1.0e-3, **width_kwargs
+        ) + noise * rng.standard_normal(len(run.t))
+        runs.append(run)
+    return runs
+
+
+def test_the_wear_laws_speed_power_is_recovered():
+    runs = _runs_at_speeds({"speed_exponent": 1.0})
+    fit = fitting.fit_stage("width", ["wear_law"], runs)
+    params = fit.effect_params(catalog.BY_NAME["wear_law"])
+    assert params["speed_exponent"] == pytest.approx(1.0, abs=0.05)
+    assert params["force_exponent"] == pytest.approx(1.0, abs=0.1)
+
+
+@pytest.mark.slow
+def test_a_gap_that_varies_from_run_to_run_is_detected_by_its_effect():
+    # Wear in the fourth power of the speed: the fastest line's tip wears
+    # hundreds of times the slowest's, so the gap's blocks scatter too
+    # widely for the block test, while the wear law explains it held out.
+    runs = _runs_at_speeds({"speed_exponent": 4.0})
+    data = (runs, [None] * len(runs), _folds(len(runs), 1))
+    stage = _diagnose_stage("width", "width", "m", ["wear_law"], data, 7e-6)
+    assert stage["before"]["gap"] > 7e-6
+    assert not stage["judged"]["detectable"]
+    assert stage["detected_by"] == "wear_law"
+    assert stage["status"] == "explained"
+    assert stage["chosen"] == ["wear_law"]
+    # Noise alone is never detected so.
+    quiet = _runs_at_speeds({}, noise=9e-6)
+    data = (quiet, [None] * len(quiet), _folds(len(quiet), 1))
+    stage = _diagnose_stage("width", "width", "m", ["wear_law"], data, 1e-6)
+    assert stage["detected_by"] is None
+    assert stage["status"] == "within_noise"
 
 
 @pytest.mark.parametrize(

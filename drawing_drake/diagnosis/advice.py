@@ -244,6 +244,12 @@ def advice(report: dict) -> str:
                 f"{detail['stage']} stage) is explained by {names}: adding "
                 f"it shrinks the held-out gap by {detail['shrink']:.0%}."
             )
+            if report["gap"][signal].get("detected_by"):
+                sentences.append(
+                    "The gap varies too much from stroke to stroke for its "
+                    "own scatter to tell it from noise; that the effect "
+                    "shrinks it on held-out runs does."
+                )
             left = detail["heldout_gap_after"]
             if detail.get("after_reason"):
                 tolerance = report["gap"][signal]["tolerance"]

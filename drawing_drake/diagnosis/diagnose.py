@@ -41,6 +41,11 @@ PAIR_CANDIDATES = 4
 FURTHER_SHRINK = 0.5
 #: Shrink given up per parameter beyond the first, in the ranking.
 COMPLEXITY_PENALTY = 0.02
+#: A material gap the block scatter cannot detect (one that varies a lot
+#: from run to run) is detected by an effect whose held-out shrink has
+#: this as its 95 % interval's low end: noise does not shrink on held-out
+#: runs.
+DETECTED_SHRINK = EXPLAINED_SHRINK
 
 
 def check_effect_names(names) -> list[str]:
@@ -301,6 +306,31 @@ def _simplest_first(ranking, nominal, before, tolerance):
     return [first] + [entry for entry in ranking if entry is not first]
 
 
+def _ranking(stage, candidates, data, nominal, tolerance) -> list:
+    """Each candidate effect cross-validated on ``data`` (runs, replays,
+    folds), best first (``_simplest_first``)."""
+    runs, replays, folds = data
+    before = nominal.pooled()
+    ranking = []
+    for name in candidates:
+        cv = cross_validate(stage, [name], runs, replays, folds)
+        after = cv.pooled()
+        value = gap.shrink(before["gap"], after["gap"])
+        effect = catalog.BY_NAME[name]
+        ranking.append(
+            {
+                "name": name,
+                "cv": cv,
+                "after": after,
+                "shrink": value,
+                "score": value
+                - COMPLEXITY_PENALTY * (_complexity(effect, cv) - 1),
+            }
+        )
+    ranking.sort(key=lambda e: -e["score"])
+    return _simplest_first(ranking, nominal, before, tolerance)
+
+
 def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
     """One stage's nominal gap, its significance and, when significant,
     the ranked effects and the choice; ``data`` is (runs, replays, folds),
@@ -314,6 +344,7 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
         "chosen": [],
         "status": "within_noise",
         "reason": None,
+        "detected_by": None,
     }
     if data is None:
         nan = math.nan
@@ -350,34 +381,28 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
         judged=judged,
         reason=judged["reason"],
     )
+    ranking = None
     if not judged["significant"]:
         if ripple["counts"]:
             # No catalogued effect acts finer than the window.
             result.update(
                 significant=True, status="unexplained", reason="ripple"
             )
-        return result
+            return result
+        if not (judged["material"] and candidates):
+            return result
+        ranking = _ranking(stage, candidates, data, nominal, tolerance)
+        low = gap.bootstrap_shrink(nominal.stats, ranking[0]["cv"].stats)[0]
+        if low < DETECTED_SHRINK:
+            return result
+        result.update(
+            significant=True, reason=None, detected_by=ranking[0]["name"]
+        )
     if not candidates:
         result["status"] = "unexplained"
         return result
-    ranking = []
-    for name in candidates:
-        cv = cross_validate(stage, [name], runs, replays, folds)
-        after = cv.pooled()
-        value = gap.shrink(before["gap"], after["gap"])
-        effect = catalog.BY_NAME[name]
-        ranking.append(
-            {
-                "name": name,
-                "cv": cv,
-                "after": after,
-                "shrink": value,
-                "score": value
-                - COMPLEXITY_PENALTY * (_complexity(effect, cv) - 1),
-            }
-        )
-    ranking.sort(key=lambda e: -e["score"])
-    ranking = _simplest_first(ranking, nominal, before, tolerance)
+    if ranking is None:
+        ranking = _ranking(stage, candidates, data, nominal, tolerance)
     result["ranking"] = ranking
     best = ranking[0]
     chosen, final = [best["name"]], best["cv"]

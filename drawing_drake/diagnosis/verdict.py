@@ -35,6 +35,7 @@ def build_report(
             "material": s["judged"]["material"],
             "significant": s["significant"],
             "ripple": s["ripple"],
+            "detected_by": s["detected_by"],
         }
         where_stages.append(
             {"stage": stage, "signal": signal, "significant": s["significant"]}
