@@ -59,12 +59,16 @@ def build_run_diagram(
     lens=None,
     method="subpixel",
     feedforward: float = 0.0,
+    replanner=None,
 ) -> RunDiagram:
     """The run around ``station_diagram``, commanding ``trajectory``'s
     joints q plus ``feedforward`` (s) times their velocity; with a
     ``reference`` and its camera calibration, the widths are measured in
     the station's ``camera.rgb_image`` by ``method``
-    (``measurement.widths.METHODS``)."""
+    (``measurement.widths.METHODS``). With a ``replanner`` (a
+    ``StrokeReplanner`` for ``trajectory``, feedforward its own), it
+    commands the joints instead, from the station's measured TCP pose,
+    wrench and tip estimate: the stroke closed loop."""
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", station_diagram)
     measurement = None
@@ -80,7 +84,18 @@ def build_run_diagram(
             measurement.GetInputPort("rgb_image"),
         )
     joints = PiecewisePolynomial.FirstOrderHold(trajectory.t, trajectory.q.T)
-    if feedforward > 0:
+    if replanner is not None:
+        commands = builder.AddNamedSystem("stroke_replanner", replanner)
+        for name in (
+            ports.TCP_POSE_MEASURED,
+            ports.TCP_FORCE_MEASURED,
+            ports.TIP_STATE_ESTIMATED,
+        ):
+            builder.Connect(
+                station.GetOutputPort(name),
+                replanner.GetInputPort(name.split(".", 1)[1]),
+            )
+    elif feedforward > 0:
         source = builder.AddNamedSystem(
             "joints", TrajectorySource(joints, output_derivative_order=1)
         )
@@ -91,10 +106,12 @@ def build_run_diagram(
         builder.Connect(source.get_output_port(), commands.get_input_port())
     else:
         commands = builder.AddNamedSystem("commands", TrajectorySource(joints))
-    builder.Connect(
-        commands.get_output_port(),
-        station.GetInputPort(ports.POSITION_COMMANDED),
+    command = (
+        commands.get_output_port()
+        if replanner is None
+        else replanner.GetOutputPort("position_commanded")
     )
+    builder.Connect(command, station.GetInputPort(ports.POSITION_COMMANDED))
     logged = {
         key: station.GetOutputPort(name).size()
         for key, name in LOGGED.items()

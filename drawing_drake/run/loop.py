@@ -61,6 +61,7 @@ def draw_stroke(
     dry_run: bool = False,
     check_predictions: bool = False,
     keep_stopped: bool = False,
+    closed_loop=None,
 ) -> Run:
     """Draw ``plan`` on the scenario's station and return its run.
 
@@ -80,6 +81,10 @@ def draw_stroke(
         from a file, off for the experiments' own (which state none).
       keep_stopped: return a run the robot stopped early (its log holds
         the samples reached); else raise ``RunStopped``.
+      closed_loop: a ``ClosedLoopConfig`` to re-plan the stroke while it
+        is drawn (``systems.stroke_replanner``), or None to draw ``plan``
+        open loop. The run log's plan is then the stroke as commanded, and
+        ``Run.replans`` the re-plans.
 
     Raises:
       InputError: before anything runs, for a plan that never reaches the
@@ -108,6 +113,11 @@ def draw_stroke(
     if H is None:
         H, lens = calibrate_camera(scenario)
     trajectory = plan_to_joint_trajectory(plan, arm_layout(scenario))
+    replanner = None
+    if closed_loop is not None:
+        replanner = make_replanner(
+            scenario, plan, reference, trajectory, closed_loop
+        )
     run_diagram = build_run_diagram(
         MakeDrawingStation(scenario, meshcat),
         trajectory,
@@ -116,6 +126,7 @@ def draw_stroke(
         lens,
         method=scenario.measurement.method,
         feedforward=command_feedforward(scenario),
+        replanner=replanner,
     )
     simulator = Simulator(run_diagram.diagram)
     context = simulator.get_mutable_context()
@@ -193,6 +204,11 @@ def draw_stroke(
     widths = run_diagram.measurement.GetOutputPort("widths").Eval(
         run_diagram.measurement.GetMyContextFromRoot(context)
     )
+    replans = []
+    if replanner is not None:
+        replanner_context = replanner.GetMyContextFromRoot(context)
+        plan = replanner.commanded_plan(replanner_context)
+        replans = replanner.replans(replanner_context)
     done = _first(plan, reached)
     ref = _first(reference, reached)
     if stopped:
@@ -232,8 +248,31 @@ def draw_stroke(
         wall_time=wall_time,
         simulated_time=float(checkpoints[-1]),
         draw_wall_time=marks.get("last", wall_time) - marks.get("first", 0.0),
+        replans=replans,
     )
     return _stopped(run, keep_stopped, notes) if stopped else run
+
+
+def make_replanner(scenario, plan, reference, trajectory, config):
+    """The ``StrokeReplanner`` of a closed-loop run of ``plan`` (its
+    ``trajectory``) on the scenario's station, planning as ``plan`` was:
+    the scenario's tool, planning model, surface map and planner."""
+    from drawing_drake.systems.stroke_replanner import StrokeReplanner
+
+    layout = arm_layout(scenario)
+    return StrokeReplanner(
+        reference,
+        plan,
+        trajectory,
+        layout,
+        scenario.tool,
+        scenario.planning_model,
+        scenario.surface_map,
+        scenario.planner,
+        layout.X_BP,
+        feedforward=command_feedforward(scenario),
+        config=config,
+    )
 
 
 def _start_simulation(run_diagram, context, trajectory, seed: int) -> None:

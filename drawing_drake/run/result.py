@@ -28,6 +28,8 @@ class Run:
       wall_time: seconds the run took.
       simulated_time: seconds of the run's diagram time.
       draw_wall_time: seconds the drawing (first to last plan sample) took.
+      replans: a closed-loop run's ``stroke_replanner.Replan`` records
+        (empty open loop).
     """
 
     log: RunLog | None
@@ -47,6 +49,7 @@ class Run:
     wall_time: float = 0.0
     simulated_time: float = 0.0
     draw_wall_time: float = 0.0
+    replans: list = dc.field(default_factory=list)
 
 
 class RunStopped(InputError):
