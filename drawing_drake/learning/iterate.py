@@ -69,6 +69,11 @@ class IterationRecord:
     samples: int | None = None
     # The sharpened depth the next stroke is planned from (m).
     d0: float = math.nan
+    # A closed-loop stroke's re-plan wall times (s); empty open loop.
+    replan_times: tuple = ()
+    # RMS of the world's force less the force planned before the stroke
+    # (N); NaN where the world is not simulated.
+    force_error: float = math.nan
 
     @property
     def V_text(self) -> str:
@@ -92,12 +97,15 @@ def learn_iteratively(
     keep_photos=(),
     progress: str | None = None,
     progress_position: int = 0,
+    closed_loop=None,
 ) -> list[IterationRecord]:
     """Run ``iterations`` plan-draw-measure-learn cycles; see the module.
 
     Args:
       out_dir: where to write each iteration's run log (iteration_NN), or
         None.
+      closed_loop: a ``ClosedLoopConfig``: each stroke is re-planned while
+        it is drawn (``systems.stroke_replanner``); None draws open loop.
       correct_d0: fit the sharpened depth d0 with K_d and plan from it
         (with ``resharpen`` only: a carried tip starts elsewhere).
       keep_photos: iteration numbers whose photograph the records keep.
@@ -158,7 +166,9 @@ def learn_iteratively(
         else:
             _sharpen_world(this, sharpened_depth)
         try:
-            run = draw_stroke(this, plan, reference, iteration=j)
+            run = draw_stroke(
+                this, plan, reference, iteration=j, closed_loop=closed_loop
+            )
         except RunStopped as stop:
             # What the robot drew before it stopped is the user's data.
             if out_dir is not None and stop.run.log is not None:
@@ -235,6 +245,10 @@ def learn_iteratively(
                 photo=run.log.canvas if j in keep_photos else None,
                 widths_found=metric["samples_measured"],
                 samples=metric["samples"],
+                replan_times=tuple(r.wall_time for r in run.replans),
+                force_error=float(
+                    np.sqrt(np.mean((run.true_force - plan.force) ** 2))
+                ),
             )
         )
         _log.info(

@@ -530,7 +530,7 @@ class StrokeReplanner(LeafSystem):
     def _calc_command(self, context, output) -> None:
         q = self._held(context).q
         s = context.get_time() / self._dt
-        j = min(max(int(math.floor(s)), 0), len(q) - 2)
+        j = min(max(int(math.floor(s + 1e-9)), 0), len(q) - 2)
         rate = (q[j + 1] - q[j]) / self._dt
         fraction = min(max(s - j, 0.0), 1.0)
         command = q[j] + fraction * (q[j + 1] - q[j])

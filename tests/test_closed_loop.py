@@ -1,0 +1,202 @@
+"""The closed loop: the StrokeReplanner alone, and a stroke on the station
+whose paper stands higher than the planner's map."""
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.trajectories import PiecewisePolynomial
+
+from drawing_drake import frames
+from drawing_drake.errors import InputError
+from drawing_drake.planning import ur5e_kinematics as kinematics
+from drawing_drake.planning.motion import arm_layout, plan_to_joint_trajectory
+from drawing_drake.planning.ocp import plan_stroke
+from drawing_drake.run import draw_stroke
+from drawing_drake.run.loop import make_replanner
+from drawing_drake.scenario import LoadScenario
+from drawing_drake.servo import command_feedforward
+from drawing_drake.stroke import line_stroke
+from drawing_drake.systems.stroke_replanner import (
+    ClosedLoopConfig,
+    corrected_map,
+    correction_height,
+    kalman_step,
+    validate_closed_loop,
+)
+from tests.helpers import FAST, GAMMA50
+
+
+@pytest.fixture(scope="module")
+def stroke():
+    scenario = LoadScenario(filename=GAMMA50, scenario_text=FAST)
+    reference = line_stroke(length=0.012, width=0.9e-3)
+    config = dc.replace(scenario.planner, on_unreachable="warn")
+    plan = plan_stroke(
+        reference,
+        scenario.tool,
+        scenario.planning_model,
+        config=config,
+        log_unreachable=False,
+    ).plan
+    return scenario, reference, plan
+
+
+def _pressing(dut, context, scenario, force):
+    """Fix the inputs: the tip on the paper at the stroke's start, pressing
+    with ``force`` (N) along P's normal."""
+    layout = arm_layout(scenario)
+    X_BT = layout.X_BP @ RigidTransform([0.05, 0.075, 0.0])
+    dut.GetInputPort("tcp_pose_measured").FixValue(
+        context, frames.to_ur_pose(X_BT)
+    )
+    normal_B = layout.X_BP.rotation().matrix()[:, 2]
+    wrench = np.concatenate([force * normal_B, np.zeros(3)])
+    dut.GetInputPort("tcp_force_measured").FixValue(context, wrench)
+    dut.GetInputPort("tip_state_estimated").FixValue(
+        context, [scenario.tool.d0, 0.0, 0.0]
+    )
+
+
+def _tip_z_in_P(scenario, q):
+    layout = arm_layout(scenario)
+    X_BT = RigidTransform(kinematics.forward_kinematics(q)) @ layout.X_tool0_T
+    return (layout.X_BP.inverse() @ X_BT).translation()[2]
+
+
+def test_the_replanner_replans_at_its_samples_and_commands_the_new_plan(
+    stroke,
+):
+    scenario, reference, plan = stroke
+    # No feedforward: the command at a sample is that sample's joints.
+    scenario = dc.replace(
+        scenario, motion=dc.replace(scenario.motion, command_feedforward=0.0)
+    )
+    trajectory = plan_to_joint_trajectory(plan, arm_layout(scenario))
+    config = ClosedLoopConfig(replan_every=10, horizon=20, settle_time=0.04)
+    dut = make_replanner(scenario, plan, reference, trajectory, config)
+    assert [dut.get_input_port(i).get_name() for i in range(3)] == [
+        "tcp_pose_measured",
+        "tcp_force_measured",
+        "tip_state_estimated",
+    ]
+    assert dut.GetOutputPort("position_commanded").size() == 6
+    simulator = Simulator(dut)
+    context = simulator.get_mutable_context()
+    # Pressing 1 N harder than the plan predicts: the paper reads higher.
+    _pressing(dut, context, scenario, float(np.mean(plan.force)) + 1.0)
+    before = dut.GetOutputPort("position_commanded").Eval(context)
+    np.testing.assert_allclose(before, trajectory.q[0], atol=1e-12)
+    end = trajectory.draw_time + (len(plan) - 1) * trajectory.dt
+    simulator.AdvanceTo(end)
+
+    # Re-plans at every 10th plan sample past the 5-sample settle time,
+    # until the last sample but one.
+    samples = [r.sample for r in dut.replans(context)]
+    assert samples == list(range(10, len(plan) - 1, 10))
+    assert all(
+        r.count == min(20, len(plan) - r.sample - 1)
+        for r in dut.replans(context)
+    )
+    # The correction is positive (the paper higher), so the stroke is
+    # commanded higher than planned once the first re-plan ramps in.
+    assert dut.correction(context)[0] > 0
+    commanded = dut.commanded_plan(context)
+    np.testing.assert_allclose(commanded.z[:11], plan.z[:11], atol=1e-15)
+    assert np.all(commanded.z[20:] > plan.z[20:] + 1e-5)
+    # The output at a sample is that sample's IK: its tip at the held z.
+    i = len(plan) - 1
+    context.SetTime(trajectory.t[trajectory.draw_start + i])
+    q = dut.GetOutputPort("position_commanded").Eval(context)
+    assert _tip_z_in_P(scenario, q) == pytest.approx(commanded.z[i], abs=1e-9)
+
+
+def test_without_replans_the_replanner_commands_the_open_loop_joints(stroke):
+    # The same commands as the open-loop run's TrajectorySource, a first-
+    # order hold of the trajectory: here at every sample and midway.
+    scenario, reference, plan = stroke
+    trajectory = plan_to_joint_trajectory(plan, arm_layout(scenario))
+    config = ClosedLoopConfig(replan_every=len(plan), horizon=len(plan) + 1)
+    dut = make_replanner(scenario, plan, reference, trajectory, config)
+    context = dut.CreateDefaultContext()
+    joints = PiecewisePolynomial.FirstOrderHold(trajectory.t, trajectory.q.T)
+    rates = joints.derivative(1)
+    feedforward = command_feedforward(scenario)
+    for t in np.concatenate([trajectory.t[:-1], trajectory.t[:-1] + 0.004]):
+        context.SetTime(float(t))
+        expected = (
+            joints.value(t).ravel() + feedforward * rates.value(t).ravel()
+        )
+        np.testing.assert_allclose(
+            dut.GetOutputPort("position_commanded").Eval(context),
+            expected,
+            atol=1e-9,
+        )
+
+
+def test_the_kalman_estimate_recovers_a_plane_from_noisy_heights():
+    rng = np.random.default_rng(1)
+    truth = np.array([0.2e-3, 0.003, -0.002])
+    mean, covariance = np.zeros(3), np.diag([0.5e-3**2, 0.01**2, 0.01**2])
+    for _ in range(4000):
+        x, y = rng.uniform(-0.03, 0.03, 2)
+        height = correction_height(truth, (0.0, 0.0), x, y)
+        measured = height + 1e-3 * rng.standard_normal()
+        mean, covariance = kalman_step(
+            mean, covariance, [1.0, x, y], measured, 1e-3, 0.0
+        )
+    # Least squares on the same data would be within its SD; so is this.
+    assert np.all(np.abs(mean - truth) < 3 * np.sqrt(np.diag(covariance)))
+    assert np.sqrt(covariance[0, 0]) < 2e-5
+
+
+def test_the_corrected_map_adds_the_plane():
+    from drawing_drake.planning.surface_map import SurfaceMap
+
+    surface = SurfaceMap(coefficients=[[1e-4], [0.0, 2e-3]], origin=[0.1, 0.1])
+    plane = (3e-4, 0.004, -0.001)
+    moved = corrected_map(surface, plane, (0.05, 0.07))
+    x, y = np.array([0.02, 0.11, 0.18]), np.array([0.03, 0.09, 0.12])
+    expected = surface.height(x, y) + (
+        3e-4 + 0.004 * (x - 0.05) - 0.001 * (y - 0.07)
+    )
+    np.testing.assert_allclose(moved.height(x, y), expected, atol=1e-15)
+
+
+def test_a_bad_closed_loop_setting_is_named():
+    with pytest.raises(InputError, match=r"closed_loop.horizon = 3: must be"):
+        validate_closed_loop(ClosedLoopConfig(replan_every=5, horizon=3))
+    with pytest.raises(InputError, match=r"closed_loop.force_noise = -1"):
+        validate_closed_loop(ClosedLoopConfig(force_noise=-1.0))
+
+
+@pytest.mark.slow
+def test_closing_the_loop_takes_up_a_paper_standing_higher_than_the_map():
+    # The world's paper stands 0.25-0.45 mm above the planner's flat map
+    # along the line (a steep tilt about x = 0.025): open loop the force
+    # overshoots the plan; closed loop the force error is under half.
+    higher = (
+        "world: {effects: {surface_height: {slope: [0.01, 0.0], "
+        "origin: [0.025, 0.075]}}}"
+    )
+    scenario = LoadScenario(filename=GAMMA50, scenario_text=FAST)
+    scenario = LoadScenario(scenario_text=higher, defaults=scenario)
+    reference = line_stroke(length=0.02, width=0.9e-3)
+    config = dc.replace(scenario.planner, on_unreachable="warn")
+    plan = plan_stroke(
+        reference,
+        scenario.tool,
+        scenario.planning_model,
+        config=config,
+        log_unreachable=False,
+    ).plan
+    errors = {}
+    for mode, closed in (("open", None), ("closed", ClosedLoopConfig())):
+        run = draw_stroke(scenario, plan, reference, closed_loop=closed)
+        settled = slice(40, None)
+        error = run.true_force[settled] - plan.force[settled]
+        errors[mode] = float(np.sqrt(np.mean(error**2)))
+    assert errors["open"] > 0.3
+    assert errors["closed"] < 0.5 * errors["open"]
