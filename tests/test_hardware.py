@@ -425,3 +425,26 @@ def test_the_run_zeroes_the_wrist_sensor_above_the_paper(blank_sheet):
     assert medians[False] - medians[True] == pytest.approx(offset, abs=0.1)
     # Zeroed, the stroke reads the planned 1.5 N as the unbiased runs do.
     assert medians[True] == pytest.approx(1.5, abs=0.5)
+
+
+def test_a_closed_loop_stroke_over_loopback_replans_and_logs_what_it_sent(
+    blank_sheet,
+):
+    # The same run diagram as in simulation: the StrokeReplanner commands
+    # the hardware station's joints from its measured pose and wrench.
+    from drawing_drake.systems.stroke_replanner import ClosedLoopConfig
+
+    camera, H = blank_sheet
+    scenario = _scenario(camera)
+    plan, reference = _plan(scenario, length=0.02)
+    config = ClosedLoopConfig(replan_every=10, horizon=20)
+    with EmulatorProcess(HARDWARE_MOTION):
+        run = run_on_hardware(scenario, plan, reference, H, closed_loop=config)
+    assert run.stopped == ""
+    settle = config.settle_time / plan.dt
+    expected = [i for i in range(10, len(plan) - 1, 10) if i > settle]
+    assert [r.sample for r in run.replans] == expected
+    # The log's plan is what was sent: the re-planned z, not the nominal.
+    assert np.max(np.abs(run.log.plan.z - plan.z)) > 1e-6
+    assert np.max(np.abs(run.log.measured["x"] - plan.x)) < 2e-3
+    assert np.median(run.log.measured["force"]) > 0.5

@@ -44,6 +44,10 @@ class ClosedLoopConfig:
     horizon: int = 10
     # SCP iterations per re-plan (warm-started; planner.max_iterations).
     iterations: int = 1
+    # The window's force tolerance sigma_F (N; planner.force_tolerance)
+    # about the held plan's force, its nominal: the whole-stroke plan chose
+    # that force for the wear ahead, which a window cannot see.
+    force_tolerance: float = 0.2
     # White noise SD of one normal-force sample (N); the UR5e's own: 1.75.
     force_noise: float = 1.75
     # Period of the surface estimate's updates (s): the force sensor's.
@@ -73,6 +77,7 @@ def validate_closed_loop(config: ClosedLoopConfig) -> None:
         ("replan_every", config.replan_every, "an integer >= 1", None),
         ("horizon", config.horizon, "0 or an integer > replan_every", None),
         ("iterations", config.iterations, "an integer >= 1", None),
+        ("force_tolerance", config.force_tolerance, "> 0", "N"),
         ("force_noise", config.force_noise, "> 0", "N"),
         ("estimate_period", config.estimate_period, "> 0", "s"),
         ("settle_time", config.settle_time, ">= 0", "s"),
@@ -412,11 +417,10 @@ class StrokeReplanner(LeafSystem):
                     surface=corrected_map(
                         self._surface, correction, self._origin
                     ),
-                    # The force the whole-stroke plan chose for the wear
-                    # ahead, which a window cannot see.
                     config=dc.replace(
                         self._planner,
                         nominal_force=float(np.mean(force[s:e])),
+                        force_tolerance=config.force_tolerance,
                     ),
                     warm_start=warm,
                     log_unreachable=False,
