@@ -60,8 +60,6 @@ def timing() -> None:
         config=config,
         log_unreachable=False,
     ).plan
-    replanner = ClosedLoopConfig()
-    config.force_tolerance = replanner.force_tolerance
     print("re-plan wall time alone (ms), a window every 5 samples:")
     print("| H | SCP iterations | re-plans | median | worst | worst / 8 ms |")
     print("|---|---|---|---|---|---|")

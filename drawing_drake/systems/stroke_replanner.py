@@ -44,10 +44,12 @@ class ClosedLoopConfig:
     horizon: int = 10
     # SCP iterations per re-plan (warm-started; planner.max_iterations).
     iterations: int = 1
-    # The window's force tolerance sigma_F (N; planner.force_tolerance)
-    # about the held plan's force, its nominal: the whole-stroke plan chose
-    # that force for the wear ahead, which a window cannot see.
-    force_tolerance: float = 0.2
+    # The window's force tolerance sigma_F (N) about its nominal, the held
+    # plan's force (the whole-stroke plan chose it for the wear ahead,
+    # which a window cannot see); None: planner.force_tolerance. 0.2 N held
+    # the force closer but drew V = 4.7 mm where the planner's 2 N drew 3.3
+    # (K_d right, docs/planning.md).
+    force_tolerance: float | None = None
     # White noise SD of one normal-force sample (N); the UR5e's own: 1.75.
     force_noise: float = 1.75
     # Period of the surface estimate's updates (s): the force sensor's.
@@ -77,7 +79,6 @@ def validate_closed_loop(config: ClosedLoopConfig) -> None:
         ("replan_every", config.replan_every, "an integer >= 1", None),
         ("horizon", config.horizon, "0 or an integer > replan_every", None),
         ("iterations", config.iterations, "an integer >= 1", None),
-        ("force_tolerance", config.force_tolerance, "> 0", "N"),
         ("force_noise", config.force_noise, "> 0", "N"),
         ("estimate_period", config.estimate_period, "> 0", "s"),
         ("settle_time", config.settle_time, ">= 0", "s"),
@@ -88,6 +89,8 @@ def validate_closed_loop(config: ClosedLoopConfig) -> None:
         ("z_rate", config.z_rate, "> 0", "m/s"),
         ("heading_rate", config.heading_rate, ">= 0", "rad/s"),
     )
+    if config.force_tolerance is not None:
+        checks += (("force_tolerance", config.force_tolerance, "> 0", "N"),)
     for name, value, valid, unit in checks:
         if unit is None:
             ok = isinstance(value, int) and not isinstance(value, bool)
@@ -420,7 +423,11 @@ class StrokeReplanner(LeafSystem):
                     config=dc.replace(
                         self._planner,
                         nominal_force=float(np.mean(force[s:e])),
-                        force_tolerance=config.force_tolerance,
+                        force_tolerance=(
+                            self._planner.force_tolerance
+                            if config.force_tolerance is None
+                            else config.force_tolerance
+                        ),
                     ),
                     warm_start=warm,
                     log_unreachable=False,
