@@ -200,3 +200,13 @@ def test_closing_the_loop_takes_up_a_paper_standing_higher_than_the_map():
         errors[mode] = float(np.sqrt(np.mean(error**2)))
     assert errors["open"] > 0.3
     assert errors["closed"] < 0.5 * errors["open"]
+
+
+def test_the_closed_loop_experiment_refuses_another_protocol(tmp_path, capsys):
+    from drawing_drake.cli import main
+
+    out = tmp_path / "out"
+    argv = ["experiment", "paper", "--closed-loop", "--protocol", "paper"]
+    assert main([*argv, "--out", str(out)]) == 2
+    assert "--closed-loop with --protocol paper" in capsys.readouterr().err
+    assert not out.exists()
