@@ -118,7 +118,9 @@ def iterations(gammas, count: int) -> None:
             )
             replan = (
                 f"; re-plans {times.size}, median {np.median(times) * 1e3:.1f}"
-                f" ms, worst {times.max() * 1e3:.1f} ms"
+                f" ms, 95 % {np.percentile(times, 95) * 1e3:.1f} ms, worst "
+                f"{times.max() * 1e3:.1f} ms, {int(np.sum(times > PERIOD))} "
+                "over 8 ms"
                 if times.size
                 else ""
             )

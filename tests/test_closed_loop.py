@@ -210,3 +210,51 @@ def test_the_closed_loop_experiment_refuses_another_protocol(tmp_path, capsys):
     assert main([*argv, "--out", str(out)]) == 2
     assert "--closed-loop with --protocol paper" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_closed_loop_results_say_whether_the_goal_is_met(tmp_path):
+    from drawing_drake.experiments.closed_loop import (
+        HEADER,
+        write_closed_loop_results,
+    )
+    from drawing_drake.learning.iterate import IterationRecord
+
+    def records(values, replans=()):
+        return [
+            IterationRecord(
+                iteration=k + 1,
+                V=v,
+                mae=v / 500,
+                theta=-2e3,
+                theta0=0.0,
+                K_d=1e-3,
+                theta_interval=1.0,
+                K_d_interval=1e-5,
+                replan_times=tuple(replans),
+                force_error=0.1,
+            )  # fmt: skip
+            for k, v in enumerate(values)
+        ]
+
+    results = {
+        ("open", "50"): records([5e-3, 4e-3, 3e-3]),
+        ("closed", "50"): records([2.9e-3, 2.8e-3, 2.7e-3], [0.002, 0.004]),
+        ("open", "0"): records([0.09, 0.08, 0.07]),
+        ("closed", "0"): records([0.0701, 0.07, 0.07]),
+    }
+    write_closed_loop_results(tmp_path, results)
+    lines = (tmp_path / "closed_loop.csv").read_text().splitlines()
+    assert lines[0] == HEADER
+    assert len(lines) == 13
+    closed = [line for line in lines if line.startswith("closed,50,1,")]
+    assert closed[0].endswith(",2,0.003,0.004")
+    summary = (tmp_path / "summary.md").read_text()
+    assert "gamma = 50 deg: closed-loop iteration 1 V = 2.90 mm" in summary
+    assert "iteration 3 V = 3.00 mm: the goal (at least as good) is met" in (
+        summary
+    )
+    assert "V = 70.10 mm against open-loop iteration 3 V = 70.00 mm: the " in (
+        summary
+    )
+    assert "goal (at least as good) is not met" in summary
+    assert (tmp_path / "closed_loop.png").read_bytes()[:4] == b"\x89PNG"

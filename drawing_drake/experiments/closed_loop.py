@@ -132,22 +132,41 @@ def write_closed_loop_results(staging: Path, results) -> None:
 
 
 def _plot(path, results) -> None:
+    """V against iteration: one colour per gamma, closed loop solid, open
+    loop dashed, and the goal (open loop's iteration 3) dotted."""
     figure = new_figure(figsize=(6, 4), dpi=120)
     axes = figure.add_subplot()
-    for (mode, gamma), records in sorted(results.items()):
-        axes.plot(
-            [r.iteration for r in records],
-            [r.V * 1e3 for r in records],
-            marker="o",
-            linestyle="-" if mode == "closed" else "--",
-            label=f"{mode} loop, gamma = {gamma} deg",
-        )
+    gammas = sorted({g for _, g in results}, key=float)
+    for k, gamma in enumerate(gammas):
+        colour = f"C{k}"
+        for mode in MODES:
+            records = results.get((mode, gamma))
+            if not records:
+                continue
+            axes.plot(
+                [r.iteration for r in records],
+                [r.V * 1e3 for r in records],
+                color=colour,
+                marker="o",
+                linestyle="-" if mode == "closed" else "--",
+                label=f"{mode} loop, gamma = {gamma} deg",
+            )
+        opened = results.get(("open", gamma))
+        if opened and len(opened) >= 3:
+            axes.axhline(
+                opened[2].V * 1e3,
+                color=colour,
+                linestyle=":",
+                linewidth=1,
+                label=f"goal at gamma = {gamma} deg: open loop's iteration 3",
+            )
     axes.set_xlabel("iteration")
     axes.set_ylabel("V (mm)")
     axes.set_yscale("log")
-    axes.set_title("theta 20 % off, table tilted 0.3 %")
+    axes.xaxis.get_major_locator().set_params(integer=True)
+    axes.set_title("theta 20 % off, K_d 40 % low, table tilted 0.3 %")
     axes.grid(True, which="both", alpha=0.3)
-    axes.legend()
+    axes.legend(fontsize="small")
     save_figure(figure, path)
 
 
