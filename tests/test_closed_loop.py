@@ -106,6 +106,11 @@ def test_the_replanner_replans_at_its_samples_and_commands_the_new_plan(
     commanded = dut.commanded_plan(context)
     np.testing.assert_allclose(commanded.z[:11], plan.z[:11], atol=1e-15)
     assert np.all(commanded.z[20:] > plan.z[20:] + 1e-5)
+    # It departs from the open-loop plan at most 5 mm/s, the lean held.
+    departure = np.diff(commanded.z - plan.z)
+    assert np.max(np.abs(departure)) <= config.z_rate * trajectory.dt + 1e-12
+    assert np.max(np.abs(departure)) > 0.5 * config.z_rate * trajectory.dt
+    np.testing.assert_array_equal(commanded.psi, plan.psi)
     # The output at a sample is that sample's IK: its tip at the held z.
     i = len(plan) - 1
     context.SetTime(trajectory.t[trajectory.draw_start + i])

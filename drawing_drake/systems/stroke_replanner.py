@@ -264,10 +264,13 @@ class StrokeReplanner(LeafSystem):
         self._dt = trajectory.dt
         self._start = trajectory.draw_start
         self._origin = (float(plan.x[0]), float(plan.y[0]))
+        held_heading = _headings(plan, layout.gamma)
+        # The open-loop plan, which the sent plan departs from gradually.
+        self._open = (plan.z.copy(), plan.psi.copy(), held_heading)
         held = _Held(
             z=plan.z.copy(),
             psi=plan.psi.copy(),
-            heading=_headings(plan, layout.gamma),
+            heading=held_heading.copy(),
             force=plan.force.copy(),
             d=plan.d.copy(),
             width=plan.width.copy(),
@@ -397,9 +400,11 @@ class StrokeReplanner(LeafSystem):
         ) - correction_height(
             held.tail_correction, self._origin, ref.x[s:], ref.y[s:]
         )
+        # Targets: the held plan moved with the correction, the window's
+        # solution over it; what is sent ramps towards them (``_ramp``).
         z = held.z.copy()
         z[s:] += shift
-        psi, heading = held.psi.copy(), held.heading.copy()
+        psi = held.psi.copy()
         force, d, width = held.force.copy(), held.d.copy(), held.width.copy()
         depth = float(self._tip_port.Eval(context)[0])
         d0 = depth + float(held.d[s] - held.d[i])
@@ -435,11 +440,15 @@ class StrokeReplanner(LeafSystem):
             except PlanningError as error:
                 status = f"kept the held plan: {error}"
             else:
-                self._splice(held, result.plan, s, e, z, psi, heading)
+                z[s:e] = result.plan.z
+                # psi keeps the held plan's sign: the width is the same.
+                sign = np.where(psi[s:e] < 0, -1.0, 1.0)
+                psi[s:e] = sign * np.abs(result.plan.psi)
                 force[s:e] = result.plan.force
                 d[s:e] = result.plan.d
                 width[s:e] = result.plan.width
                 status = str(result.stats["status"])
+        z, psi, heading = self._ramp(held, s, z, psi)
         record = Replan(
             sample=i,
             count=e - s,
@@ -463,32 +472,34 @@ class StrokeReplanner(LeafSystem):
             replans=(*held.replans, record),
         )
 
-    def _splice(self, held, new: Plan, s, e, z, psi, heading) -> None:
-        """The window's new z and |psi| into ``z``, ``psi``, ``heading`` (in
-        place), over the held plan moved with the correction. psi keeps the
-        held plan's sign (the width is the same either way). The change
-        from the held plan starts at 0 at the last sample sent, returns to
-        0 past the window, and moves at most ``z_rate`` and
-        ``heading_rate``: a lean turned fast throws the tip sideways."""
+    def _ramp(self, held, s, z, psi):
+        """(z, psi, heading) sent from sample s on: their departure from
+        the open-loop plan moves towards the targets' (``z``, ``psi``) from
+        the last sample sent's at most ``z_rate`` and ``heading_rate`` (0:
+        the heading held), and z and the heading no faster than the
+        planner's bounds: a lean turned fast throws the tip sideways."""
         config, planner, dt = self._config, self._planner, self._dt
-        change = np.zeros(len(z) - s)
-        change[: e - s] = new.z - z[s:e]
-        z[s:] += _rate_limited(
-            change, config.z_rate * dt, planner.max_z_speed * dt, z[s - 1 :]
+        open_z, open_psi, open_heading = self._open
+        sent_z = held.z.copy()
+        sent_z[s:] = open_z[s:] + _rate_limited(
+            z[s:] - open_z[s:],
+            held.z[s - 1] - open_z[s - 1],
+            config.z_rate * dt,
+            planner.max_z_speed * dt,
+            open_z[s - 1 :],
         )
-        if self._layout.gamma == 0 or config.heading_rate == 0:
-            return
-        sign = np.where(psi[s:e] < 0, -1.0, 1.0)
-        change[:] = 0.0
-        change[: e - s] = sign * np.abs(new.psi) - psi[s:e]
-        turn = _rate_limited(
-            change,
-            config.heading_rate * dt,
-            planner.max_psi_rate * dt,
-            heading[s - 1 :],
-        )
-        psi[s:] += turn
-        heading[s:] += turn
+        sent_psi, heading = held.psi.copy(), held.heading.copy()
+        if self._layout.gamma != 0 and config.heading_rate > 0:
+            turn = _rate_limited(
+                psi[s:] - open_psi[s:],
+                held.psi[s - 1] - open_psi[s - 1],
+                config.heading_rate * dt,
+                planner.max_psi_rate * dt,
+                open_heading[s - 1 :],
+            )
+            sent_psi[s:] = open_psi[s:] + turn
+            heading[s:] = open_heading[s:] + turn
+        return sent_z, sent_psi, heading
 
     def _clipped(self, correction) -> np.ndarray:
         """The correction, scaled so |h| <= max_correction on the stroke."""
@@ -550,18 +561,17 @@ class StrokeReplanner(LeafSystem):
         output.SetFromVector(command)
 
 
-def _rate_limited(target, step: float, bound: float, held) -> np.ndarray:
-    """``target`` followed from 0 (the sample already sent, unchanged),
-    moving at most ``step`` per sample and no more than keeps ``held[1:]``
-    plus it within ``bound`` of the sample before (``held`` starts at the
-    sample sent)."""
-    room = np.clip(bound - np.abs(np.diff(held)), 0.0, step)
+def _rate_limited(target, start: float, step: float, bound: float, base):
+    """``target`` followed from ``start`` (the sample already sent) moving
+    at most ``step`` per sample, and no more than keeps ``base[1:]`` plus
+    it within ``bound`` of the sample before (``base`` starts at the sample
+    sent)."""
+    room = np.clip(bound - np.abs(np.diff(base)), 0.0, step)
     out = np.empty(len(target))
-    previous = 0.0
+    previous = float(start)
     for m, value in enumerate(target):
-        previous = min(
-            max(float(value), previous - room[m]), previous + room[m]
-        )
+        low, high = previous - room[m], previous + room[m]
+        previous = min(max(float(value), low), high)
         out[m] = previous
     return out
 
