@@ -48,7 +48,7 @@ class ClosedLoopConfig:
     # plan's force (the whole-stroke plan chose it for the wear ahead,
     # which a window cannot see); None: planner.force_tolerance. 0.2 N held
     # the force closer but drew V = 4.7 mm where the planner's 2 N drew 3.3
-    # (K_d right, docs/planning.md).
+    # (K_d right, as first written: docs/decisions.md).
     force_tolerance: float | None = None
     # White noise SD of one normal-force sample (N); the UR5e's own: 1.75.
     force_noise: float = 1.75
@@ -65,10 +65,11 @@ class ClosedLoopConfig:
     offset_drift: float = 2.5e-5
     # Largest correction (m) anywhere on the stroke; beyond it, clipped.
     max_correction: float = 1.0e-3
-    # Fastest change (m/s, rad/s) of the commanded z and lean heading away
-    # from the held plan's; 0 holds the plan's heading (the default: a
-    # window re-planned psi on the paper's stroke at gamma = 50 deg drew
-    # V = 16.8 mm where the held heading drew 5.3 mm, docs/planning.md).
+    # Fastest change (m/s, rad/s) of the commanded z's and lean heading's
+    # departure from the open-loop plan; 0 holds the plan's heading (the
+    # default: a window re-planned psi on the paper's stroke at gamma = 50
+    # deg drew V = 16.8 mm where the held heading drew 5.3 mm, as first
+    # written: docs/decisions.md).
     z_rate: float = 0.005
     heading_rate: float = 0.0
 
