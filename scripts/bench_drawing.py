@@ -15,7 +15,7 @@ printed per kind (its first third of paths against its last third).
 
 The world wears 30 % faster than the planning model believes (``world.K_d``
 0.78e-3 against 0.6e-3 1/N) and presses 25 % harder (paper_gamma50.yaml's
-theta). The planner presses lightly (``planner.nominal_force`` 0.5 N,
+theta). The planner presses lightly (``planner.nominal_force`` 0.35 N,
 ``max_force`` 1.0 N; ``--force``, ``--max-force``) so that one sharpening
 lasts the drawing. Three ways:
 
@@ -214,7 +214,7 @@ def main() -> int:
         choices=["corrected", "open loop", "plotter"],
     )
     parser.add_argument(
-        "--force", type=float, default=0.5, help="planner.nominal_force (N)"
+        "--force", type=float, default=0.35, help="planner.nominal_force (N)"
     )
     parser.add_argument(
         "--max-force",
