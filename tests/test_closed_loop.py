@@ -21,6 +21,7 @@ from drawing_drake.servo import command_feedforward
 from drawing_drake.stroke import line_stroke
 from drawing_drake.systems.stroke_replanner import (
     ClosedLoopConfig,
+    StrokeReplanner,
     corrected_map,
     correction_height,
     kalman_step,
@@ -122,9 +123,22 @@ def test_without_replans_the_replanner_commands_the_open_loop_joints(stroke):
     # The same commands as the open-loop run's TrajectorySource, a first-
     # order hold of the trajectory: here at every sample and midway.
     scenario, reference, plan = stroke
-    trajectory = plan_to_joint_trajectory(plan, arm_layout(scenario))
+    layout = arm_layout(scenario)
+    trajectory = plan_to_joint_trajectory(plan, layout)
     config = ClosedLoopConfig(replan_every=len(plan), horizon=len(plan) + 1)
-    dut = make_replanner(scenario, plan, reference, trajectory, config)
+    dut = StrokeReplanner(
+        reference,
+        plan,
+        trajectory,
+        layout,
+        scenario.tool,
+        scenario.planning_model,
+        scenario.surface_map,
+        scenario.planner,
+        layout.X_BP,
+        feedforward=command_feedforward(scenario),
+        config=config,
+    )
     context = dut.CreateDefaultContext()
     joints = PiecewisePolynomial.FirstOrderHold(trajectory.t, trajectory.q.T)
     rates = joints.derivative(1)
