@@ -46,10 +46,11 @@ from drawing_drake.run import (
     calibrate_camera,
     carry_wear,
     draw_stroke,
+    sharpen_world,
+    world_sharpened_depth,
 )
 from drawing_drake.runlog import write_run
 from drawing_drake.scenario import Scenario, Ur5eRtdeDriver
-from drawing_drake.world import TipOffset
 
 _log = logging.getLogger(__name__)
 
@@ -169,7 +170,7 @@ def draw_drawing(
     check_every(resharpen_every, "--resharpen-every", "re-sharpen")
     hardware = isinstance(scenario.driver, Ur5eRtdeDriver)
     H, lens = calibrate_camera(scenario)
-    sharpened = _world_sharpened_depth(scenario)
+    sharpened = world_sharpened_depth(scenario)
     drawing = Drawing(
         plan=plan,
         paths=[],
@@ -199,7 +200,7 @@ def draw_drawing(
         if carried is not None:
             this = carry_wear(this, carried)
         else:
-            _sharpen_world(this, sharpened)
+            sharpen_world(this, sharpened)
         start = time.perf_counter()
         planned, unreachable = (planner or plan_path)(path.reference, this)
         planning_time = time.perf_counter() - start
@@ -299,17 +300,3 @@ def _planned_work(planned, start: float, wear_rate: float) -> float:
     if wear_rate <= 0:
         return 0.0
     return max(float(planned.d[-1]) - start, 0.0) / wear_rate
-
-
-def _world_sharpened_depth(scenario: Scenario) -> float:
-    """The depth (m) the world's pencil is sharpened to."""
-    offset = scenario.world.effects.tip_offset
-    return scenario.tool.d0 + (0.0 if offset is None else offset.offset)
-
-
-def _sharpen_world(this: Scenario, depth: float) -> None:
-    """The world's pencil at ``depth`` (m) whatever ``this.tool.d0`` says."""
-    offset = depth - this.tool.d0
-    this.world.effects.tip_offset = (
-        TipOffset(offset=offset) if offset != 0 else None
-    )

@@ -42,11 +42,17 @@ from drawing_drake.measurement.raster import (
     excluded_near_features,
 )
 from drawing_drake.planning.ocp import plan_stroke
-from drawing_drake.run import Run, RunStopped, carry_wear, draw_stroke
+from drawing_drake.run import (
+    Run,
+    RunStopped,
+    carry_wear,
+    draw_stroke,
+    sharpen_world,
+    world_sharpened_depth,
+)
 from drawing_drake.runlog import write_run
 from drawing_drake.scenario import Scenario
 from drawing_drake.stroke import ReferenceStroke
-from drawing_drake.world import TipOffset
 
 _log = logging.getLogger(__name__)
 
@@ -120,7 +126,7 @@ def learn_iteratively(
     model = copy.deepcopy(scenario.planning_model)
     tool_estimate = copy.deepcopy(scenario.tool)
     world = copy.deepcopy(scenario.world)
-    sharpened_depth = _world_sharpened_depth(scenario)
+    sharpened_depth = world_sharpened_depth(scenario)
     penetration, force = [], []
     strokes = []
     plan = None
@@ -164,7 +170,7 @@ def learn_iteratively(
         if carried is not None:
             this = carry_wear(this, carried)
         else:
-            _sharpen_world(this, sharpened_depth)
+            sharpen_world(this, sharpened_depth)
         try:
             run = draw_stroke(
                 this, plan, reference, iteration=j, closed_loop=closed_loop
@@ -297,20 +303,6 @@ def _corrected_d0(iteration, fitted, current, stated) -> float:
         current * 1e3,
     )
     return current
-
-
-def _world_sharpened_depth(scenario: Scenario) -> float:
-    """The depth (m) the world's pencil is sharpened to."""
-    offset = scenario.world.effects.tip_offset
-    return scenario.tool.d0 + (0.0 if offset is None else offset.offset)
-
-
-def _sharpen_world(this: Scenario, depth: float) -> None:
-    """The world's pencil at ``depth`` whatever ``this.tool.d0`` states."""
-    offset = depth - this.tool.d0
-    this.world.effects.tip_offset = (
-        TipOffset(offset=offset) if offset != 0 else None
-    )
 
 
 def _bar(label, total, position):

@@ -17,7 +17,13 @@ system, and returns one ``Run``:
 
 from drawing_drake.run.camera import calibrate_camera
 from drawing_drake.run.jobs import draw_all, draw_job
-from drawing_drake.run.loop import carry_wear, draw_stroke, replay_pose
+from drawing_drake.run.loop import (
+    carry_wear,
+    draw_stroke,
+    replay_pose,
+    sharpen_world,
+    world_sharpened_depth,
+)
 from drawing_drake.run.result import Run, RunStopped
 
 __all__ = [
@@ -29,4 +35,6 @@ __all__ = [
     "draw_job",
     "draw_stroke",
     "replay_pose",
+    "sharpen_world",
+    "world_sharpened_depth",
 ]

@@ -409,3 +409,19 @@ def carry_wear(scenario: Scenario, previous: Run) -> Scenario:
         offset=previous.world_tip_depth - scenario.tool.d0
     )
     return carried
+
+
+def world_sharpened_depth(scenario: Scenario) -> float:
+    """The depth (m) the simulated world's pencil is sharpened to:
+    ``tool.d0`` plus any ``tip_offset``."""
+    offset = scenario.world.effects.tip_offset
+    return scenario.tool.d0 + (0.0 if offset is None else offset.offset)
+
+
+def sharpen_world(scenario: Scenario, depth: float) -> None:
+    """Put ``scenario``'s simulated pencil at ``depth`` (m), whatever
+    ``scenario.tool.d0`` states (a ``tip_offset``; none at d0)."""
+    offset = depth - scenario.tool.d0
+    scenario.world.effects.tip_offset = (
+        TipOffset(offset=offset) if offset != 0 else None
+    )
