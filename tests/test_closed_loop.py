@@ -13,7 +13,7 @@ from drawing_drake import frames
 from drawing_drake.errors import InputError
 from drawing_drake.planning import ur5e_kinematics as kinematics
 from drawing_drake.planning.motion import arm_layout, plan_to_joint_trajectory
-from drawing_drake.planning.ocp import plan_stroke
+from drawing_drake.planning.ocp import plan_scenario
 from drawing_drake.run import draw_stroke
 from drawing_drake.run.loop import make_replanner
 from drawing_drake.scenario import LoadScenario
@@ -34,15 +34,15 @@ from tests.helpers import FAST, GAMMA50
 def stroke():
     scenario = LoadScenario(filename=GAMMA50, scenario_text=FAST)
     reference = line_stroke(length=0.012, width=0.9e-3)
+    return scenario, reference, _plan(reference, scenario)
+
+
+def _plan(reference, scenario):
+    """The closest plan of ``reference`` for ``scenario``."""
     config = dc.replace(scenario.planner, on_unreachable="warn")
-    plan = plan_stroke(
-        reference,
-        scenario.tool,
-        scenario.planning_model,
-        config=config,
-        log_unreachable=False,
+    return plan_scenario(
+        reference, scenario, config=config, log_unreachable=False
     ).plan
-    return scenario, reference, plan
 
 
 def _pressing(dut, context, scenario, force):
@@ -203,14 +203,7 @@ def test_closing_the_loop_takes_up_a_paper_standing_higher_than_the_map():
     scenario = LoadScenario(filename=GAMMA50, scenario_text=FAST)
     scenario = LoadScenario(scenario_text=higher, defaults=scenario)
     reference = line_stroke(length=0.02, width=0.9e-3)
-    config = dc.replace(scenario.planner, on_unreachable="warn")
-    plan = plan_stroke(
-        reference,
-        scenario.tool,
-        scenario.planning_model,
-        config=config,
-        log_unreachable=False,
-    ).plan
+    plan = _plan(reference, scenario)
     errors = {}
     for mode, closed in (("open", None), ("closed", ClosedLoopConfig())):
         run = draw_stroke(scenario, plan, reference, closed_loop=closed)

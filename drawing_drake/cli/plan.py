@@ -60,7 +60,7 @@ def add_parser(commands) -> None:
 
 
 def run(args) -> int:
-    from drawing_drake.planning.ocp import plan_stroke
+    from drawing_drake.planning.ocp import plan_scenario
     from drawing_drake.planning.plan import write_plan
     from drawing_drake.scenario import LoadScenario
     from drawing_drake.stroke import read_reference
@@ -82,14 +82,7 @@ def run(args) -> int:
         if args.allow_unreachable:
             config.on_unreachable = "warn"
         reference = read_reference(args.reference)
-        result = plan_stroke(
-            reference,
-            scenario.tool,
-            scenario.planning_model,
-            surface=scenario.surface_map,
-            config=config,
-            sheet=scenario.paper.size,
-        )
+        result = plan_scenario(reference, scenario, config=config)
         write_plan(result.plan, out)
         stats = result.stats
         if stats_out is not None:

@@ -40,7 +40,7 @@ from drawing_drake.drawing.correct import (
 from drawing_drake.drawing.plan import DrawingPlan, PlannedPath
 from drawing_drake.errors import InputError
 from drawing_drake.measurement.raster import error_metric
-from drawing_drake.planning.ocp import plan_stroke
+from drawing_drake.planning.ocp import plan_scenario
 from drawing_drake.run import (
     RunStopped,
     calibrate_camera,
@@ -282,14 +282,8 @@ def plan_path(reference, scenario):
     unreachable): the closest stroke when it cannot be reached."""
     config = copy.deepcopy(scenario.planner)
     config.on_unreachable = "warn"
-    result = plan_stroke(
-        reference,
-        scenario.tool,
-        scenario.planning_model,
-        surface=scenario.surface_map,
-        config=config,
-        sheet=scenario.paper.size,
-        log_unreachable=False,
+    result = plan_scenario(
+        reference, scenario, config=config, log_unreachable=False
     )
     return result.plan, list(result.stats["unreachable"])
 

@@ -65,6 +65,29 @@ def _resample(plan: Plan, t: np.ndarray):
     return np.interp(t, plan.t, plan.z), np.interp(t, plan.t, plan.psi)
 
 
+def plan_scenario(
+    reference: ReferenceStroke,
+    scenario,
+    *,
+    config: PlannerConfig | None = None,
+    warm_start: Plan | None = None,
+    log_unreachable: bool = True,
+) -> PlanResult:
+    """``plan_stroke`` with ``scenario``'s tool, planning model, surface
+    map and sheet (``paper.size``), and its ``planner`` unless ``config``
+    is given."""
+    return plan_stroke(
+        reference,
+        scenario.tool,
+        scenario.planning_model,
+        surface=scenario.surface_map,
+        config=scenario.planner if config is None else config,
+        warm_start=warm_start,
+        sheet=scenario.paper.size,
+        log_unreachable=log_unreachable,
+    )
+
+
 def plan_stroke(
     reference: ReferenceStroke,
     tool_config: ToolConfig,
