@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from drawing_drake.errors import InputError
-from drawing_drake.learning.fits import fit_force, fit_wear, run_penetration
+from drawing_drake.learning.fits import (
+    fit_force,
+    fit_wear,
+    least_squares,
+    run_penetration,
+)
 from drawing_drake.learning.iterate import learn_iteratively
 from drawing_drake.planning.nominal import nominal_plan
 from drawing_drake.planning.surface_map import SurfaceMap
@@ -27,6 +32,28 @@ def test_force_fit_recovers_a_known_line():
     assert abs(theta - -2000.0) < fit.intervals[0]
     assert abs(theta0 - 0.1) < fit.intervals[1]
     assert fit.residual_std == pytest.approx(0.03, rel=0.15)
+
+
+def test_a_systematic_error_bound_is_the_worst_pattern_of_it():
+    # y = k x + c on two clusters, x = 1 and x = 3: the slope is the
+    # clusters' mean difference over 2, so an error of at most s moves it
+    # by at most 2 s / 2 = s, reached by -s on one cluster and +s on the
+    # other; the intercept (3 y1 - y2) / 2 moves by at most (3 + 1) s / 2.
+    x = np.repeat([1.0, 3.0], 50)
+    y = 0.5 * x + 2.0
+    s = 0.01
+    fit = least_squares(
+        np.column_stack([x, np.ones_like(x)]), y, ["k", "c"], "test", s
+    )
+    assert fit.bounds == pytest.approx([s, 2 * s])
+    worst = least_squares(
+        np.column_stack([x, np.ones_like(x)]),
+        y + np.where(x > 2, s, -s),
+        ["k", "c"],
+        "test",
+    )
+    assert worst.values[0] - 0.5 == pytest.approx(fit.bounds[0])
+    assert worst.bounds == pytest.approx([0.0, 0.0])
 
 
 def test_force_fit_refuses_undetermined_data():
@@ -95,11 +122,12 @@ def test_learning_improves_and_reads_no_truth():
     # Learned from measurements only: close to, not equal to, the truth.
     assert records[-1].theta == pytest.approx(scenario.world.theta, rel=0.02)
     assert records[-1].theta != scenario.world.theta
-    # Since the heading guess turns the pencil the short way at the
-    # corner (psi about 40 deg on both legs, not through 90 on the second),
-    # the wear fit reads K_d 13 % low after two strokes and 16 % after four
-    # (0.87e-3, 0.84e-3 for the true 1e-3) with theta right to 0.2 %: a
-    # bias of the fit not yet explained (CHANGELOG), bounded here.
+    # One paper stroke wears the tip 80 um deeper and its widths 15 um
+    # wider: a camera error of 2.5 um between its legs reads K_d 13 % low
+    # (docs/learning.md), which the noise's interval cannot hold; the
+    # bound of a 0.05 px camera error does.
+    error = abs(records[-1].K_d - scenario.world.K_d)
+    assert error < records[-1].K_d_interval + records[-1].K_d_bound
     assert records[-1].K_d == pytest.approx(scenario.world.K_d, rel=0.15)
 
 

@@ -82,6 +82,8 @@ def run(args) -> int:
                 f" and {out / 'surface.png'}"
             )
         elif args.calibration == "wear":
+            from drawing_drake.measurement.widths import SYSTEMATIC_PX
+
             fit = calibrate_wear(
                 scenario, staged, fit_d0=args.fit_d0, **parallel
             )
@@ -93,7 +95,10 @@ def run(args) -> int:
             )
             message = (
                 f"K_d = {fit['K_d']:.4g} +- {fit['K_d_ci95']:.2g} 1/N, "
-                f"{second} (95 %), residual {fit['residual_std'] * 1e6:.1f} "
+                f"{second} (95 %); a camera error of "
+                f"{SYSTEMATIC_PX} px could move K_d by up to "
+                f"{fit['K_d_bound']:.2g}; "
+                f"residual {fit['residual_std'] * 1e6:.1f} "
                 f"um over {fit['samples']} widths\nwrote "
                 f"{out / 'wear.yaml'} and {out / 'wear.png'}"
             )

@@ -20,7 +20,8 @@ PAPER_LOWER = (3.6, 65.5)
 
 ERRORS_HEADER = "protocol,gamma_deg,iteration,V,mae_mm"
 PARAMETERS_HEADER = (
-    "protocol,gamma_deg,iteration,theta,theta0,K_d,d0,theta_ci95,K_d_ci95"
+    "protocol,gamma_deg,iteration,theta,theta0,K_d,d0,theta_ci95,K_d_ci95,"
+    "K_d_bound"
 )
 
 
@@ -40,7 +41,7 @@ def write_results(staging: Path, results, chosen) -> None:
             parameters.append(
                 f"{name},{gamma},{r.iteration},"
                 + ",".join(repr(float(v)) for v in values)
-                + f",{float(r.K_d_interval)!r}"
+                + f",{float(r.K_d_interval)!r},{float(r.K_d_bound)!r}"
             )
         photos = [r for r in records if r.photo is not None]
         if photos:

@@ -27,6 +27,7 @@ from drawing_drake.learning.fits import (
     run_penetration,
     touch_off_height,
     wear_design,
+    width_systematic,
 )
 from drawing_drake.measurement.raster import excluded_near_features
 from drawing_drake.planning.plan import plan_from_states
@@ -450,7 +451,7 @@ def calibrate_wear(
     with _result_with_runs(
         out_dir, "wear calibration", runs, "stroke"
     ) as staging:
-        pairs = []
+        pairs, systematics = [], []
         for run in runs:
             measured, reference = run.log.measured, run.log.reference
             force = np.asarray(measured["force"], float)
@@ -467,14 +468,23 @@ def calibrate_wear(
             span = 1.5 * 2 * float(np.max(reference.width))
             widths[excluded_near_features(reference, span)] = np.nan
             pairs.append((measured, widths))
-        fit = fit_wear(pairs, scenario.tool, width_model, fit_d0=fit_d0)
+            systematics.append(width_systematic(run.log))
+        fit = fit_wear(
+            pairs,
+            scenario.tool,
+            width_model,
+            fit_d0=fit_d0,
+            width_systematic=systematics,
+        )
         K_d = float(fit.values[0])
         second = "d0" if fit_d0 else "width_offset"
         result = {
             "K_d": K_d,
             "K_d_ci95": float(fit.intervals[0]),
+            "K_d_bound": float(fit.bounds[0]),
             second: float(fit.values[1]),
             f"{second}_ci95": float(fit.intervals[1]),
+            f"{second}_bound": float(fit.bounds[1]),
             "width_model": width_model,
             "residual_std": fit.residual_std,
             "samples": fit.samples,

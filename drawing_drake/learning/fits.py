@@ -13,6 +13,10 @@ from scipy import stats
 from drawing_drake import tool
 from drawing_drake.config import ToolConfig
 from drawing_drake.errors import InputError
+from drawing_drake.measurement.widths import (
+    SYSTEMATIC_PX,
+    reference_pixel_size,
+)
 from drawing_drake.planning.surface_map import SurfaceMap
 
 #: Measured force (N) above which a sample counts as in contact.
@@ -69,15 +73,22 @@ class Fit:
       intervals: 95 % confidence half-widths, one per value.
       residual_std: the residuals' standard deviation.
       samples: how many samples the fit used.
+      bounds: the most each value can move, one per value, under a
+        systematic error of the measured quantity bounded by the fit's
+        ``systematic`` (any pattern over the samples; zeros when none was
+        given). Noise averages away as samples are added; a systematic
+        error repeated on every stroke does not, so a stroke that says
+        little about a value keeps a wide bound however often it is drawn.
     """
 
     values: np.ndarray
     intervals: np.ndarray
     residual_std: float
     samples: int
+    bounds: np.ndarray | None = None
 
 
-def _least_squares(A, b, names, what):
+def least_squares(A, b, names, what, systematic=0.0):
     A, b = np.asarray(A, float), np.asarray(b, float)
     n, k = A.shape
     if n <= k + 1:
@@ -102,7 +113,17 @@ def _least_squares(A, b, names, what):
     sigma2 = float(residual @ residual) / dof
     covariance = sigma2 * np.linalg.inv(A.T @ A)
     t = stats.t.ppf(0.975, dof)
-    return Fit(values, t * np.sqrt(np.diag(covariance)), math.sqrt(sigma2), n)
+    # The worst pattern e, |e_i| <= systematic_i, moves value k by the L1
+    # norm of row k of the pseudo-inverse, weighted by the bound.
+    pseudo_inverse = np.linalg.solve(A.T @ A, A.T)
+    bounds = np.abs(pseudo_inverse) @ np.broadcast_to(systematic, (n,))
+    return Fit(
+        values,
+        t * np.sqrt(np.diag(covariance)),
+        math.sqrt(sigma2),
+        n,
+        bounds,
+    )
 
 
 def fit_force(penetration, force, contact=None) -> Fit:
@@ -128,7 +149,7 @@ def fit_force(penetration, force, contact=None) -> Fit:
     )
     keep = np.isfinite(depth) & np.isfinite(force) & chosen
     A = np.column_stack([-depth[keep], np.ones(keep.sum())])
-    return _least_squares(A, force[keep], ["theta", "theta0"], "force fit")
+    return least_squares(A, force[keep], ["theta", "theta0"], "force fit")
 
 
 def run_penetration(measured: dict, surface: SurfaceMap) -> np.ndarray:
@@ -167,7 +188,12 @@ def wear_design(measured, widths, tool_config: ToolConfig, width_model="paper"):
 
 
 def fit_wear(
-    runs, tool_config: ToolConfig, width_model="paper", *, fit_d0=False
+    runs,
+    tool_config: ToolConfig,
+    width_model="paper",
+    *,
+    fit_d0=False,
+    width_systematic=0.0,
 ) -> Fit:
     """K_d (1/N) and a width offset (m), or K_d and d0 (m), from strokes.
 
@@ -175,6 +201,9 @@ def fit_wear(
       runs: (measured, widths) pairs: ``measured.csv`` columns and the
         camera's widths per sample (the same length).
       fit_d0: fit the sharpened depth d0 instead of the offset.
+      width_systematic: the camera's systematic width error (m), one per
+        run or one for all, for ``Fit.bounds`` (``width_systematic``
+        gives a run's from its camera).
 
     The offset absorbs what the width law gets wrong at d0 (the paper's
     max() law under-reads the swept ellipse by a few percent), so it is not
@@ -184,8 +213,21 @@ def fit_wear(
     a = np.concatenate([r[0] for r in rows])
     b = np.concatenate([r[1] for r in rows])
     c = np.concatenate([r[2] for r in rows])
+    per_run = np.broadcast_to(np.asarray(width_systematic, float), (len(rows),))
+    systematic = np.concatenate(
+        [np.full(len(r[0]), s) for r, s in zip(rows, per_run, strict=True)]
+    )
     if fit_d0:
         A = np.column_stack([b, a / tool_config.d0])
-        return _least_squares(A, c, ["K_d", "d0"], "wear fit")
+        return least_squares(A, c, ["K_d", "d0"], "wear fit", systematic)
     A = np.column_stack([b, np.ones(len(b))])
-    return _least_squares(A, c - a, ["K_d", "width offset"], "wear fit")
+    return least_squares(
+        A, c - a, ["K_d", "width offset"], "wear fit", systematic
+    )
+
+
+def width_systematic(log) -> float:
+    """The systematic width error (m) a run's camera is allowed: the
+    measurer's ``widths.SYSTEMATIC_PX`` at the run's pixel size."""
+    px = reference_pixel_size(log.H_paper_from_image, log.canvas.shape)
+    return SYSTEMATIC_PX * px

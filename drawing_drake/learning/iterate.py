@@ -35,7 +35,12 @@ import re
 import numpy as np
 
 from drawing_drake.errors import InputError
-from drawing_drake.learning.fits import fit_force, fit_wear, run_penetration
+from drawing_drake.learning.fits import (
+    fit_force,
+    fit_wear,
+    run_penetration,
+    width_systematic,
+)
 from drawing_drake.measurement.raster import (
     describe_V,
     error_metric,
@@ -69,6 +74,9 @@ class IterationRecord:
     K_d: float
     theta_interval: float
     K_d_interval: float
+    # The most a systematic camera error of ``widths.SYSTEMATIC_PX`` moves
+    # K_d (1/N): ``fits.Fit.bounds``.
+    K_d_bound: float = math.nan
     photo: np.ndarray | None = None
     # Samples with a measured width, of all; V is NaN when fewer than half.
     widths_found: int | None = None
@@ -128,7 +136,7 @@ def learn_iteratively(
     world = copy.deepcopy(scenario.world)
     sharpened_depth = world_sharpened_depth(scenario)
     penetration, force = [], []
-    strokes = []
+    strokes, systematics = [], []
     plan = None
     carried = None
     warned = set()
@@ -183,7 +191,7 @@ def learn_iteratively(
         if out_dir is not None:
             write_run(run.log, f"{out_dir}/iteration_{j:02d}")
         metric = error_metric(run.log.widths["width"], reference.width)
-        _learn(run, scenario, penetration, force, strokes, edges)
+        _learn(run, scenario, penetration, force, strokes, systematics, edges)
         depth = np.concatenate(penetration)
         force_fit = fit_force(depth, np.concatenate(force), contact=depth > 0)
         theta, theta0 = (float(v) for v in force_fit.values)
@@ -213,7 +221,11 @@ def learn_iteratively(
             model.theta, model.theta0 = theta, theta0
         fit_d0 = correct_d0 and resharpen
         wear_fit = fit_wear(
-            strokes, scenario.tool, config.width_model, fit_d0=fit_d0
+            strokes,
+            scenario.tool,
+            config.width_model,
+            fit_d0=fit_d0,
+            width_systematic=systematics,
         )
         model.K_d = max(float(wear_fit.values[0]), 0.0)
         if fit_d0:
@@ -247,6 +259,7 @@ def learn_iteratively(
                 K_d=model.K_d,
                 theta_interval=float(force_fit.intervals[0]),
                 K_d_interval=float(wear_fit.intervals[0]),
+                K_d_bound=float(wear_fit.bounds[0]),
                 d0=tool_estimate.d0,
                 photo=run.log.canvas if j in keep_photos else None,
                 widths_found=metric["samples_measured"],
@@ -315,10 +328,11 @@ def _bar(label, total, position):
     return tqdm(total=total, desc=label, unit="iteration", position=position)
 
 
-def _learn(run: Run, scenario, penetration, force, strokes, edges):
+def _learn(run: Run, scenario, penetration, force, strokes, systematics, edges):
     measured = run.log.measured
     penetration.append(run_penetration(measured, scenario.surface_map))
     force.append(np.asarray(measured["force"], float))
     widths = np.array(run.log.widths["width"], dtype=float)
     widths[edges] = np.nan
     strokes.append((measured, widths))
+    systematics.append(width_systematic(run.log))

@@ -38,6 +38,10 @@ from drawing_drake.errors import InputError
 from drawing_drake.stroke import ReferenceStroke
 
 METHODS = ("subpixel", "contour")
+#: The systematic error (px) of a line's width read by the subpixel method
+#: that a fit allows for: docs/measurement.md's benchmark leaves 0.010-0.074
+#: px per case (clean lines to 2 px of blur), 0.11 on ragged graphite.
+SYSTEMATIC_PX = 0.05
 _log = logging.getLogger(__name__)
 #: Unmeasured samples, as a fraction, above which a warning is logged.
 LOST_WARNING = 0.05
@@ -452,6 +456,7 @@ def reference_pixel_size(H_paper_from_image, shape) -> float:
 
 __all__ = [
     "METHODS",
+    "SYSTEMATIC_PX",
     "measure_widths",
     "check_homography",
     "pixel_size",
