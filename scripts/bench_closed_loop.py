@@ -7,9 +7,9 @@ Three parts, each optional:
   stroke at gamma = 50 deg, its open-loop plan, and a window re-planned
   every 5 samples along it, warm-started, as the replanner does
   (``plan_stroke`` on H samples from the plan's tip depth, its nominal
-  force the held plan's); the median and worst wall time per (H, SCP
-  iterations), against the 8 ms sample period. H = 0 is the whole
-  remaining stroke.
+  force the held plan's); the median and worst wall time per (H,
+  ``planner.max_iterations``: the IPM stops after 50 times it), against
+  the 8 ms sample period. H = 0 is the whole remaining stroke.
 - ``iterations``: the paper's iterations open and closed loop, with
   theta 20 % off (the scenarios' -1600 N/m against -2000) and K_d 40 %
   low (0.6e-3 against 1e-3 1/N), on a table tilted 0.3 % the planner does
@@ -61,7 +61,7 @@ def timing() -> None:
         log_unreachable=False,
     ).plan
     print("re-plan wall time alone (ms), a window every 5 samples:")
-    print("| H | SCP iterations | re-plans | median | worst | worst / 8 ms |")
+    print("| H | max_iterations | re-plans | median | worst | worst / 8 ms |")
     print("|---|---|---|---|---|---|")
     for horizon, iterations in ((10, 1), (15, 1), (20, 1), (10, 3), (0, 1)):
         window_config = copy.deepcopy(config)

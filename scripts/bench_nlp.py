@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """What each choice buys SNOPT and IPOPT, solving the stroke OCP from the
-planner's initial guess (``planning/nlp.py``), against the SCP.
+planner's initial guess (``planning/nlp.py``), against the IPM.
 
 The paper's stroke shortened to N = 50, 100, ... samples (``--legs``, m per
 leg at 25 mm/s and dt = 8 ms), the default tool (gamma = 50 deg) and
@@ -14,8 +14,8 @@ planning model. Each variant changes one thing from the shipped options:
 - ``ipopt 6 updates``: IPOPT's default limited-memory history.
 
 Each run has a time limit (``--time-limit``, s), and prints time, cost
-relative to the SCP's, iterations and the solver's own status (a failure
-is a row too):
+relative to the IPM's (the default planner), iterations and the solver's
+own status (a failure is a row too):
 
     PYTHONPATH=. .venv/bin/python scripts/bench_nlp.py \
         [--legs 0.005 0.01] [--time-limit 120]
@@ -31,6 +31,7 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue
 
 from drawing_drake.config import PlanningModelConfig, ToolConfig
 from drawing_drake.planning import nlp
+from drawing_drake.planning.banded_ipm import solve_banded_ipm
 from drawing_drake.planning.heading import choose_heading_branches
 from drawing_drake.planning.ocp_problem import (
     PlannerConfig,
@@ -38,7 +39,6 @@ from drawing_drake.planning.ocp_problem import (
     initial_guess,
     make_problem,
 )
-from drawing_drake.planning.scp import solve_scp
 from drawing_drake.planning.surface_map import SurfaceMap
 from drawing_drake.stroke import paper_stroke
 
@@ -73,7 +73,7 @@ VARIANTS = {
 }
 
 
-def run(problem, z0, psi0, variant, cost_scp):
+def run(problem, z0, psi0, variant, cost_ipm):
     solver, add_width, changed = VARIANTS[variant]
     shipped = {name: getattr(nlp, name) for name in changed}
     for name, value in changed.items():
@@ -82,7 +82,7 @@ def run(problem, z0, psi0, variant, cost_scp):
     try:
         s = nlp.solve_nlp(problem, z0, psi0, solver, add_width=add_width)
         cost = problem.cost(s.z, s.psi)
-        row = (f"{(cost - cost_scp) / cost_scp:+.1e}", s.iterations, s.status)
+        row = (f"{(cost - cost_ipm) / cost_ipm:+.1e}", s.iterations, s.status)
     except PlanningError as error:
         message = str(error)
         if message.startswith("planner.time_limit"):
@@ -105,7 +105,7 @@ def main() -> int:
         f"# {platform.machine()} {platform.processor()}, Python "
         f"{platform.python_version()}"
     )
-    print("| variant | N | time (s) | cost vs scp | iterations | status |")
+    print("| variant | N | time (s) | cost vs ipm | iterations | status |")
     print("|---|---|---|---|---|---|")
     for leg in args.legs:
         config = PlannerConfig(time_limit=args.time_limit)
@@ -120,16 +120,16 @@ def main() -> int:
         problem, psi0 = choose_heading_branches(problem, psi0)
         n = problem.size - 1
         start = time.perf_counter()
-        z, psi, iterations, status = solve_scp(problem, z0, psi0)
-        cost_scp = problem.cost(z, psi)
+        z, psi, iterations, status = solve_banded_ipm(problem, z0, psi0)
+        cost_ipm = problem.cost(z, psi)
         print(
-            f"| scp | {n} | {time.perf_counter() - start:.3f} | "
-            f"{cost_scp:.10g} | {iterations} | {status} |",
+            f"| ipm | {n} | {time.perf_counter() - start:.3f} | "
+            f"{cost_ipm:.10g} | {iterations} | {status} |",
             flush=True,
         )
         for variant in args.variants:
             seconds, (cost, its, status) = run(
-                dc.replace(problem), z0, psi0, variant, cost_scp
+                dc.replace(problem), z0, psi0, variant, cost_ipm
             )
             print(
                 f"| {variant} | {n} | {seconds:.3f} | {cost} | {its} | "

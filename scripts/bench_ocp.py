@@ -7,7 +7,7 @@ deg) and planning model, this solves the condensed OCP of
 ``drawing_drake.planning.ocp_problem`` with
 
 - the project's planner (``plan_stroke``, its whole wall time);
-  ``--solvers scp snopt ipopt`` adds SNOPT and IPOPT (one run each, a
+  ``--solvers ipm snopt ipopt`` adds SNOPT and IPOPT (one run each, a
   120 s time limit: they take seconds to minutes beyond N = 100);
 - the peers: the same cost, bounds, wear and initial guess written
   stage-wise in CasADi SX (state d, z, psi; control the z step and the
@@ -352,7 +352,12 @@ def main() -> int:
     parser.add_argument(
         "--sizes", type=int, nargs="+", default=[125, 250, 500, 1000]
     )
-    parser.add_argument("--solvers", nargs="+", default=["ipm", "scp"])
+    parser.add_argument(
+        "--solvers",
+        nargs="+",
+        choices=("ipm", "snopt", "ipopt"),
+        default=["ipm"],
+    )
     parser.add_argument("--json", help="write the table to this file")
     args = parser.parse_args()
     if args.scale_one:

@@ -277,3 +277,18 @@ def test_an_untagged_union_names_the_type_that_has_the_key(tmp_path):
 )
 def test_planner_and_surface_map_ranges(text, field):
     assert field in _error(scenario_text=text)
+
+
+def test_a_scenario_asking_for_the_removed_scp_is_told_ipm_replaced_it(
+    tmp_path,
+):
+    path = _write(tmp_path, "old.yaml", "planner:\n  solver: scp\n")
+    message = _error(filename=path)
+    assert message.startswith(f"scenario {path}:2:")
+    assert "planner.solver = 'scp': the Gauss-Newton SCP" in message
+    assert "was removed" in message and "'ipm', the default" in message
+    assert "Valid solvers are ['ipm', 'snopt', 'ipopt']" in message
+    # A solver that never was gets the plain list.
+    message = _error(scenario_text="planner: {solver: osqp}")
+    assert "planner.solver = 'osqp': valid solvers are" in message
+    assert "removed" not in message

@@ -79,12 +79,12 @@ SMALL = paper_stroke(leg=0.005)
 
 
 @pytest.fixture(scope="module")
-def small_scp():
+def small_ipm():
     return plan_stroke(SMALL, TILTED, MODEL)
 
 
-def _no_scp(*args, **kwargs):
-    raise AssertionError("the SCP ran: SNOPT and IPOPT must plan alone")
+def _no_ipm(*args, **kwargs):
+    raise AssertionError("the IPM ran: SNOPT and IPOPT must plan alone")
 
 
 @pytest.mark.parametrize(
@@ -95,31 +95,31 @@ def _no_scp(*args, **kwargs):
         pytest.param("ipopt", "IPOPT status 0 (", marks=pytest.mark.slow),
     ],
 )
-def test_nlp_solvers_reach_the_scps_optimum_from_the_guess(
-    small_scp, monkeypatch, solver, status
+def test_nlp_solvers_reach_the_ipms_optimum_from_the_guess(
+    small_ipm, monkeypatch, solver, status
 ):
     from drawing_drake.planning import ocp
 
-    monkeypatch.setattr(ocp, "solve_scp", _no_scp)
+    monkeypatch.setattr(ocp, "solve_banded_ipm", _no_ipm)
     result = plan_stroke(
         SMALL, TILTED, MODEL, config=PlannerConfig(solver=solver)
     )
     # The same optimum by a second method. Both stop at a relative
     # optimality of ~1e-6 (SNOPT) and 1e-7 (IPOPT), whose cost differs from
-    # the SCP's by ~1e-8 relative (scripts/bench_nlp.py): 1e-6 holds it.
+    # the IPM's by ~1e-8 relative (scripts/bench_nlp.py): 1e-6 holds it.
     assert result.stats["cost"] == pytest.approx(
-        small_scp.stats["cost"], rel=1e-6
+        small_ipm.stats["cost"], rel=1e-6
     )
-    assert result.plan.width == pytest.approx(small_scp.plan.width, abs=2e-6)
+    assert result.plan.width == pytest.approx(small_ipm.plan.width, abs=2e-6)
     assert result.stats["solver"] == solver
     assert result.stats["status"].startswith(status)
     # Their own count: a quasi-Newton method takes far more iterations
-    # than the SCP's Newton-like steps, and fewer than its limits.
-    assert small_scp.stats["iterations"] < result.stats["iterations"] < 5000
+    # than the IPM's Newton steps, and fewer than its limits.
+    assert small_ipm.stats["iterations"] < result.stats["iterations"] < 5000
     assert result.stats["solve_time_s"] > 0
 
 
-@pytest.mark.parametrize("solver", ["ipm", "scp", "snopt", "ipopt"])
+@pytest.mark.parametrize("solver", ["ipm", "snopt", "ipopt"])
 def test_a_time_limit_too_short_raises_naming_it(solver):
     config = PlannerConfig(solver=solver, time_limit=1e-3)
     pattern = (
@@ -351,7 +351,7 @@ def test_plan_bad_input_exits_2_and_writes_nothing(
     assert not out.exists()
 
 
-@pytest.mark.parametrize("solver", ["ipm", "scp", "snopt"])
+@pytest.mark.parametrize("solver", ["ipm", "snopt"])
 def test_plan_time_limit_is_one_line_exit_2_and_no_file(
     tmp_path, capsys, solver
 ):
@@ -482,12 +482,12 @@ def test_a_reference_beyond_the_sample_limit_is_refused(monkeypatch):
     "width_model, gamma",
     [("paper", TILTED.gamma), ("swept", TILTED.gamma), ("paper", 0.0)],
 )
-def test_the_interior_point_method_reaches_the_scps_optimum(width_model, gamma):
+def test_the_interior_point_method_reaches_snopts_optimum(width_model, gamma):
     # Two methods on one problem: the banded interior-point method (the
-    # default) and the SCP over Clarabel. The IPM stops at a duality gap
-    # of 1e-11 of the cost, so its optimum may only be lower, by the SCP's
-    # own 1e-9 stopping rule (the swept law's Gauss-Newton SCP stops 8e-9
-    # short at this size).
+    # default) on the problem's arrays, and SNOPT on the MathematicalProgram
+    # with symbolic width costs. The IPM stops at a duality gap of 1e-10
+    # of the cost: it is never higher than SNOPT's by more (measured: 4e-11
+    # higher with the swept law, 3e-12 lower with the paper's).
     tool_config = ToolConfig(gamma=gamma)
     plans = {
         solver: plan_stroke(
@@ -498,14 +498,15 @@ def test_the_interior_point_method_reaches_the_scps_optimum(width_model, gamma):
                 solver=solver, width_model=width_model, on_unreachable="warn"
             ),
         )
-        for solver in ("ipm", "scp")
+        for solver in ("ipm", "snopt")
     }
-    ipm, scp = plans["ipm"].stats, plans["scp"].stats
+    ipm, snopt = plans["ipm"].stats, plans["snopt"].stats
     assert ipm["status"] == "converged"
-    assert ipm["cost"] <= scp["cost"] * (1 + 1e-10)
-    assert ipm["cost"] == pytest.approx(scp["cost"], rel=2e-8)
+    assert snopt["status"].startswith("SNOPT info 1 (")
+    assert ipm["cost"] <= snopt["cost"] * (1 + 1e-10)
+    assert ipm["cost"] == pytest.approx(snopt["cost"], rel=2e-8)
     assert plans["ipm"].plan.width == pytest.approx(
-        plans["scp"].plan.width, abs=2e-6
+        plans["snopt"].plan.width, abs=2e-6
     )
 
 

@@ -27,11 +27,10 @@ def add_parser(commands) -> None:
     add_scenario_options(plan)
     plan.add_argument(
         "--solver",
-        choices=["ipm", "scp", "snopt", "ipopt"],
+        choices=["ipm", "snopt", "ipopt"],
         default=None,
-        help="ipm (default: the banded interior-point method), scp "
-        "(Gauss-Newton over Clarabel), or SNOPT / IPOPT solving the NLP "
-        "from the same initial guess",
+        help="ipm (default: the banded interior-point method), or SNOPT / "
+        "IPOPT solving the NLP from the same initial guess",
     )
     plan.add_argument(
         "--time-limit",

@@ -1,27 +1,24 @@
 """The stroke planner: the condensed OCP (``ocp_problem``) planned by one of
-four solvers, all from the same initial guess (``initial_guess`` or a warm
+three solvers, all from the same initial guess (``initial_guess`` or a warm
 start, after ``heading.choose_heading_branches``):
 
 - ``ipm`` (default, ``banded_ipm.py``): a primal-dual interior-point
   method on the problem's own arrays, whose Newton step is one banded
   LAPACK solve, O(N); it keeps every bound strictly.
-- ``scp`` (``scp.py``): Gauss-Newton sequential convex programming over
-  Clarabel, on one MathematicalProgram (``program``).
-- ``snopt`` and ``ipopt`` (``nlp.py``): the NLP with the width terms as
-  symbolic costs, solved by SNOPT (full-memory quasi-Newton Hessian) or
-  IPOPT (200 limited-memory updates, exact bounds). The plan is theirs:
-  their own status and iterations go into the stats, and a failure raises
-  PlanningError with that status; no other solver is run for them. They
-  are far slower than the IPM and the SCP, whose per-sample Newton
-  models see the cost's curvature (five decades) at once while their
-  quasi-Newton Hessians must learn it: SNOPT takes 0.1 s at N = 50 and
-  0.7-0.8 s at N = 100, IPOPT 6 s at N = 50 and fails at N = 100
+- ``snopt`` and ``ipopt`` (``nlp.py``): the NLP as a MathematicalProgram
+  (``program.py``) with the width terms as symbolic costs, solved by SNOPT
+  (full-memory quasi-Newton Hessian) or IPOPT (200 limited-memory updates,
+  exact bounds). The plan is theirs: their own status and iterations go
+  into the stats, and a failure raises PlanningError with that status; no
+  other solver is run for them. They are far slower than the IPM, whose
+  Newton model sees the cost's curvature (five decades) at once while
+  their quasi-Newton Hessians must learn it: SNOPT takes 0.1 s at N = 50
+  and 0.7-0.8 s at N = 100, IPOPT 6 s at N = 50 and fails at N = 100
   (docs/planning.md, measured with scripts/bench_nlp.py).
 
 ``planner.time_limit`` bounds every solver's wall time; reaching it raises
-PlanningError naming the limit. scripts/bench_ocp.py compares the IPM and
-the SCP with CasADi + FATROP and + IPOPT (exact Hessians) on the same
-problem.
+PlanningError naming the limit. scripts/bench_ocp.py compares the IPM with
+CasADi + FATROP and + IPOPT (exact Hessians) on the same problem.
 """
 
 import dataclasses as dc
@@ -46,7 +43,6 @@ from drawing_drake.planning.ocp_problem import (
 )
 from drawing_drake.planning.plan import Plan, plan_from_states
 from drawing_drake.planning.plan_check import check_on_sheet
-from drawing_drake.planning.scp import solve_scp
 from drawing_drake.planning.surface_map import SurfaceMap
 from drawing_drake.stroke import ReferenceStroke
 
@@ -142,8 +138,6 @@ def plan_stroke(
     built = time.perf_counter()
     if config.solver == "ipm":
         z, psi, iterations, status = solve_banded_ipm(problem, z0, psi0)
-    elif config.solver == "scp":
-        z, psi, iterations, status = solve_scp(problem, z0, psi0)
     else:
         solution = solve_nlp(problem, z0, psi0, config.solver)
         z, psi = solution.z, solution.psi

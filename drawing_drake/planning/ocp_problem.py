@@ -40,7 +40,13 @@ from drawing_drake.planning.nominal import rate_limited
 from drawing_drake.planning.surface_map import SurfaceMap
 from drawing_drake.stroke import ReferenceStroke
 
-SOLVERS = ("ipm", "scp", "snopt", "ipopt")
+SOLVERS = ("ipm", "snopt", "ipopt")
+#: Solvers the planner had and no longer has, and what replaced them.
+REMOVED_SOLVERS = {
+    "scp": "the Gauss-Newton SCP over Clarabel was removed; the banded "
+    "interior-point method 'ipm', the default, plans to the same optimum "
+    "or lower",
+}
 #: The most samples one problem may have. Time and memory grow linearly:
 #: on 2 shared cores, 100k samples (13 min of drawing at dt = 8 ms) plan in
 #: 3.5-3.7 s and 0.31-0.34 GB with the default solver (scripts/bench_ocp.py
@@ -68,8 +74,7 @@ def time_limit_error(
 class PlannerConfig:
     """The OCP's weights, bounds and solver."""
 
-    # ipm (the banded interior-point method), scp (Gauss-Newton over
-    # Clarabel), snopt or ipopt.
+    # ipm (the banded interior-point method), snopt or ipopt.
     solver: str = "ipm"
     # "paper" (max law) or "swept" (the ellipse's exact extent).
     width_model: str = "paper"
@@ -87,10 +92,9 @@ class PlannerConfig:
     max_force: float = 4.0
     max_z_speed: float = 0.02
     max_psi_rate: float = 2.0
-    # The SCP's iteration limit and convergence tolerance (relative cost
-    # decrease).
+    # Iteration budget: the IPM stops after 50 times it; SNOPT and IPOPT
+    # keep their own limits.
     max_iterations: int = 60
-    tolerance: float = 1.0e-9
     # Wall-clock limit on the solve (s), for every solver; None: no limit.
     # Reaching it raises PlanningError.
     time_limit: float | None = None
@@ -101,6 +105,12 @@ class PlannerConfig:
 
 def validate_planner(config: PlannerConfig) -> None:
     """Raise InputError naming the first field out of range."""
+    if config.solver in REMOVED_SOLVERS:
+        raise InputError(
+            f"planner.solver = {config.solver!r}: "
+            f"{REMOVED_SOLVERS[config.solver]}. Valid solvers are "
+            f"{list(SOLVERS)}; leave planner.solver out for 'ipm'."
+        )
     if config.solver not in SOLVERS:
         raise InputError(
             f"planner.solver = {config.solver!r}: valid solvers are "
@@ -118,7 +128,6 @@ def validate_planner(config: PlannerConfig) -> None:
         "psi_rate_tolerance",
         "max_z_speed",
         "max_psi_rate",
-        "tolerance",
         "nominal_force",
     ):
         value = getattr(config, name)

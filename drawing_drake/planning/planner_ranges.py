@@ -23,7 +23,6 @@ PLANNER_RANGES = {
     "max_z_speed": Range(gt=0, unit="m/s"),
     "max_psi_rate": Range(gt=0, unit="rad/s"),
     "max_iterations": Range(integer=True, ge=1, le=100000),
-    "tolerance": Range(gt=0),
     "time_limit": Range(gt=0, optional=True, unit="s"),
     "on_unreachable": Range(choices=("error", "warn")),
 }

@@ -1,5 +1,5 @@
-"""The condensed stroke OCP as a MathematicalProgram: its variables, the
-linear constraints and the convex costs every solver shares.
+"""The condensed stroke OCP as a MathematicalProgram for SNOPT and IPOPT
+(``nlp.py``): its variables, the linear constraints and the convex costs.
 
 Variables are z (mm), d (mm) and psi (rad), scaled so the solvers see
 numbers near 1; ``MM`` converts.
@@ -11,23 +11,10 @@ import numpy as np
 import scipy.sparse as sparse
 from pydrake.solvers import MathematicalProgram
 
-from drawing_drake.planning.ocp_problem import PlanningError, StrokeProblem
+from drawing_drake.planning.ocp_problem import StrokeProblem
 
 #: Millimetres per metre: z and d are in mm in the program.
 MM = 1000.0
-
-
-@dc.dataclass
-class Inequality:
-    """A block of inequality rows the SCP may leave out while inactive."""
-
-    binding: object
-    lower: np.ndarray
-    upper: np.ndarray
-    # Row values from (z_mm, psi).
-    values: object
-    # A row within this of a bound counts as near activity.
-    margin: np.ndarray
 
 
 @dc.dataclass
@@ -36,7 +23,6 @@ class OcpProgram:
     z: np.ndarray  # z (mm)
     psi: np.ndarray | None  # psi (rad), None when fixed at 0
     d: np.ndarray  # d (mm)
-    inequalities: list = dc.field(default_factory=list)
 
     def indices(self, variables) -> np.ndarray:
         """Positions of ``variables`` in the program's vector."""
@@ -86,34 +72,11 @@ def build_linear_part(problem: StrokeProblem) -> OcpProgram:
     z = prog.NewContinuousVariables(n, "z_mm")
     d = prog.NewContinuousVariables(n, "d_mm")
     psi = None
-    inequalities = []
-
-    def inequality(binding, low, high, values, fraction):
-        low = np.broadcast_to(
-            np.asarray(low, float), (binding.evaluator().num_constraints(),)
-        ).copy()
-        high = np.broadcast_to(np.asarray(high, float), low.shape).copy()
-        inequalities.append(
-            Inequality(binding, low, high, values, fraction * (high - low))
-        )
-
     if problem.psi_max > 0:
         psi = prog.NewContinuousVariables(n, "psi")
-        inequality(
-            prog.AddBoundingBoxConstraint(0.0, problem.psi_max, psi),
-            0.0,
-            problem.psi_max,
-            lambda z_mm, p: p,
-            0.1,
-        )
+        prog.AddBoundingBoxConstraint(0.0, problem.psi_max, psi)
     lower, upper = problem.z_bounds
-    inequality(
-        prog.AddBoundingBoxConstraint(MM * lower, MM * upper, z),
-        MM * lower,
-        MM * upper,
-        lambda z_mm, p: z_mm,
-        0.2,
-    )
+    prog.AddBoundingBoxConstraint(MM * lower, MM * upper, z)
     d0 = MM * problem.tool.d0
     prog.AddBoundingBoxConstraint(d0, d0, d[0])
     # Wear, in mm: d[t+1] - d[t] - K_d L theta z[t] = K_d L (theta0 - theta
@@ -127,14 +90,8 @@ def build_linear_part(problem: StrokeProblem) -> OcpProgram:
     )
     # Rates.
     limit = MM * c.max_z_speed * dt
-    inequality(
-        prog.AddLinearConstraint(
-            D, -limit * np.ones(n - 1), limit * np.ones(n - 1), z
-        ),
-        -limit,
-        limit,
-        lambda z_mm, p: np.diff(z_mm),
-        0.25,
+    prog.AddLinearConstraint(
+        D, -limit * np.ones(n - 1), limit * np.ones(n - 1), z
     )
     # Fixed costs on z: force pull and z speed, integrated over time, as
     # dt sum (k_force z + offset)^2 + dt k_rate^2 |D z|^2: one small term
@@ -161,13 +118,7 @@ def build_linear_part(problem: StrokeProblem) -> OcpProgram:
         S = sparse.diags(
             [-sign[:-1], sign[1:]], [0, 1], shape=(n - 1, n)
         ).tocsc()
-        inequality(
-            prog.AddLinearConstraint(S, -limit - turn, limit - turn, psi),
-            -limit - turn,
-            limit - turn,
-            lambda z_mm, p, S=S: S @ p,
-            0.25,
-        )
+        prog.AddLinearConstraint(S, -limit - turn, limit - turn, psi)
         # dt k_psi^2 |S psi + turn|^2, one term per step.
         k_psi = 1.0 / (dt * c.psi_rate_tolerance)
         a = np.stack([-sign[:-1], sign[1:]], axis=1)
@@ -190,20 +141,4 @@ def build_linear_part(problem: StrokeProblem) -> OcpProgram:
             dt * target**2,
             d,
         )
-    return OcpProgram(prog, z, psi, d, inequalities)
-
-
-def check_result(result, name, problem, prog) -> None:
-    if result.is_success():
-        return
-    details = result.get_solver_details()
-    own = ""
-    for field in ("info", "status", "solve_time", "iterations"):
-        if hasattr(details, field):
-            own += f" {field} = {getattr(details, field)},"
-    raise PlanningError(
-        f"{name} failed on the stroke OCP: {result.get_solution_result()} "
-        f"({own.strip(' ,')}); {prog.num_vars()} variables, "
-        f"{problem.size} samples. Check the reference's reachability and the"
-        " planner's bounds (force, z speed, psi rate); try another solver."
-    )
+    return OcpProgram(prog, z, psi, d)

@@ -42,8 +42,8 @@ class ClosedLoopConfig:
     # Samples re-planned each time (H, >= 2, > replan_every); 0 re-plans the
     # whole remaining stroke.
     horizon: int = 10
-    # planner.max_iterations per re-plan (warm-started): an SCP's
-    # iterations; the default IPM's cap is 50 times it.
+    # planner.max_iterations per re-plan (warm-started): the IPM stops
+    # after 50 times it.
     iterations: int = 1
     # The window's force tolerance sigma_F (N) about its nominal, the held
     # plan's force (the whole-stroke plan chose it for the wear ahead,
