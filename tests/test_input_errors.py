@@ -269,7 +269,8 @@ def test_an_untagged_union_names_the_type_that_has_the_key(tmp_path):
 @pytest.mark.parametrize(
     "text, field",
     [
-        ("{planner: {max_force: .inf}}", "planner force bounds [0.3, inf]"),
+        ("{planner: {max_force: .inf}}", "planner.max_force = inf: must be"),
+        ("{planner: {min_force: 5.0}}", "planner force bounds [5.0, 4.0]"),
         ("{planner: {max_iterations: 0}}", "planner.max_iterations = 0"),
         ("{planner: {nominal_force: .nan}}", "planner.nominal_force = nan"),
         ("{surface_map: {origin: [0, .inf]}}", "surface_map.origin"),

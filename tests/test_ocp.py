@@ -280,6 +280,14 @@ def test_bad_bounds_are_named():
             MODEL,
             config=PlannerConfig(min_force=5.0, max_force=4.0),
         )
+    # A config built in code is held to the scenario's ranges too.
+    for fields, message in (
+        ({"max_iterations": 0}, "planner.max_iterations = 0: must be an int"),
+        ({"time_limit": -1.0}, r"planner.time_limit = -1.0: must be null or"),
+        ({"solver": "scp"}, "planner.solver = 'scp': the Gauss-Newton SCP"),
+    ):
+        with pytest.raises(InputError, match=message):
+            plan_stroke(SMALL, TILTED, MODEL, config=PlannerConfig(**fields))
 
 
 def _plan_command(tmp_path, *extra):

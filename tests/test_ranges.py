@@ -13,8 +13,6 @@ import pytest
 from drawing_drake import ranges
 from drawing_drake.config import WearLawConfig
 from drawing_drake.errors import InputError
-from drawing_drake.planning.ocp_problem import PlannerConfig, validate_planner
-from drawing_drake.planning.planner_ranges import PLANNER_RANGES
 from drawing_drake.ranges import Range, check_ranges, must_be, plain
 from drawing_drake.scenario import LoadScenario, Scenario, Ur5eRtdeDriver
 from drawing_drake.world import (
@@ -29,7 +27,7 @@ from drawing_drake.world import (
     TrackingLag,
 )
 
-ALL_TABLES = {**ranges.tables(), PlannerConfig: PLANNER_RANGES}
+ALL_TABLES = ranges.tables()
 
 
 def _full_scenarios() -> list[Scenario]:
@@ -180,27 +178,6 @@ def test_each_rule_accepts_inside_and_refuses_outside(index, path, rule):
             check_ranges(scenario)
         expected = f"{path}{suffix} = {printed}: must be {must_be(rule)}"
         assert str(info.value).startswith(expected), (value, str(info.value))
-
-
-@pytest.mark.parametrize("name, rule", PLANNER_RANGES.items())
-def test_the_planner_table_agrees_with_validate_planner(name, rule):
-    inside, outside = _cases(rule)
-    for value, accepted in [(v, True) for v in inside] + [
-        (v, False) for v, _, _ in outside
-    ]:
-        fields = {name: value}
-        if name == "max_force" and accepted:
-            if not value / 2 > 0:
-                continue  # No min_force fits below it.
-            fields["min_force"] = value / 2
-        if name == "min_force" and accepted:
-            fields["max_force"] = max(2 * value, 1.0)
-        config = PlannerConfig(**fields)
-        if accepted:
-            validate_planner(config)
-        else:
-            with pytest.raises((InputError, TypeError)):
-                validate_planner(config)
 
 
 @pytest.mark.parametrize(

@@ -38,6 +38,7 @@ from drawing_drake.config import PlanningModelConfig, ToolConfig
 from drawing_drake.errors import InputError
 from drawing_drake.planning.nominal import rate_limited
 from drawing_drake.planning.surface_map import SurfaceMap
+from drawing_drake.ranges import Range, check_ranges, table
 from drawing_drake.stroke import ReferenceStroke
 
 SOLVERS = ("ipm", "snopt", "ipopt")
@@ -103,8 +104,30 @@ class PlannerConfig:
     on_unreachable: str = "error"
 
 
+PLANNER_RANGES = table(
+    PlannerConfig,
+    {
+        "width_model": Range(choices=WIDTH_MODELS),
+        "width_tolerance": Range(gt=0, unit="m"),
+        "nominal_force": Range(gt=0, unit="N"),
+        "force_tolerance": Range(gt=0, unit="N"),
+        "z_speed_tolerance": Range(gt=0, unit="m/s"),
+        "psi_rate_tolerance": Range(gt=0, unit="rad/s"),
+        "min_force": Range(gt=0, unit="N", note="and < max_force"),
+        "max_force": Range(gt=0, unit="N"),
+        "max_z_speed": Range(gt=0, unit="m/s"),
+        "max_psi_rate": Range(gt=0, unit="rad/s"),
+        "max_iterations": Range(integer=True, ge=1, le=100000),
+        "time_limit": Range(gt=0, optional=True, unit="s"),
+        "on_unreachable": Range(choices=("error", "warn")),
+    },
+)
+
+
 def validate_planner(config: PlannerConfig) -> None:
-    """Raise InputError naming the first field out of range."""
+    """Raise InputError naming the first field out of range: the solver
+    (a removed one says what replaced it), ``PLANNER_RANGES``, then the
+    force bounds' order."""
     if config.solver in REMOVED_SOLVERS:
         raise InputError(
             f"planner.solver = {config.solver!r}: "
@@ -116,49 +139,12 @@ def validate_planner(config: PlannerConfig) -> None:
             f"planner.solver = {config.solver!r}: valid solvers are "
             f"{list(SOLVERS)}."
         )
-    if config.width_model not in WIDTH_MODELS:
-        raise InputError(
-            f"planner.width_model = {config.width_model!r}: valid models are "
-            f"{list(WIDTH_MODELS)}."
-        )
-    for name in (
-        "width_tolerance",
-        "force_tolerance",
-        "z_speed_tolerance",
-        "psi_rate_tolerance",
-        "max_z_speed",
-        "max_psi_rate",
-        "nominal_force",
-    ):
-        value = getattr(config, name)
-        if not (math.isfinite(value) and value > 0):
-            raise InputError(f"planner.{name} = {value!r}: must be > 0.")
-    if not (0 < config.min_force < config.max_force < math.inf):
+    check_ranges(config, "planner")
+    if not config.min_force < config.max_force:
         raise InputError(
             f"planner force bounds [{config.min_force!r}, "
-            f"{config.max_force!r}] N are infeasible: need 0 < min_force < "
-            "max_force < inf."
-        )
-    iterations = config.max_iterations
-    if not (type(iterations) is int and 1 <= iterations <= 100000):
-        raise InputError(
-            f"planner.max_iterations = {iterations!r}: must be an integer in "
-            "[1, 100000]."
-        )
-    limit = config.time_limit
-    if limit is not None and not (
-        isinstance(limit, (int, float))
-        and not isinstance(limit, bool)
-        and math.isfinite(limit)
-        and limit > 0
-    ):
-        raise InputError(
-            f"planner.time_limit = {limit!r}: must be null (no limit) or > 0 s."
-        )
-    if config.on_unreachable not in ("error", "warn"):
-        raise InputError(
-            f"planner.on_unreachable = {config.on_unreachable!r}: valid "
-            "values are ['error', 'warn']."
+            f"{config.max_force!r}] N are infeasible: need min_force < "
+            "max_force."
         )
 
 
