@@ -31,7 +31,10 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue
 
 from drawing_drake.config import PlanningModelConfig, ToolConfig
 from drawing_drake.planning import nlp
-from drawing_drake.planning.banded_ipm import solve_banded_ipm
+from drawing_drake.planning.banded_ipm import (
+    solve_banded_ipm,
+    width_derivatives,
+)
 from drawing_drake.planning.heading import choose_heading_branches
 from drawing_drake.planning.ocp_problem import (
     PlannerConfig,
@@ -44,15 +47,23 @@ from drawing_drake.stroke import paper_stroke
 
 
 def add_vector_width_cost(program, problem) -> None:
-    """The width terms as one Python cost, its gradient analytic."""
+    """The width terms as one Python cost over (d mm, psi), its gradient
+    analytic (the IPM's width law derivatives)."""
     n = problem.size
+    scale = np.sqrt(problem.dt) / problem.config.width_tolerance
+
+    def residuals(d_mm, psi):
+        """r = sqrt(dt) (W - W_ref) / sigma_W, and dr/dd, dr/dpsi."""
+        width, w_d, w_psi, _, _ = width_derivatives(problem, d_mm, psi)
+        r = scale * (width - problem.reference.width)
+        return r, scale * w_d, scale * w_psi
 
     def cost(x):
         if x.dtype != object:
-            r, _, _ = nlp.width_residuals(problem, x[:n], x[n:])
+            r, _, _ = residuals(x[:n], x[n:])
             return r @ r
         value = ExtractValue(x).ravel()
-        r, dr_dd, dr_dpsi = nlp.width_residuals(problem, value[:n], value[n:])
+        r, dr_dd, dr_dpsi = residuals(value[:n], value[n:])
         gradient = 2 * np.concatenate([r * dr_dd, r * dr_dpsi])
         return AutoDiffXd(r @ r, gradient @ ExtractGradient(x))
 

@@ -29,18 +29,17 @@ import numpy as np
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 
 from drawing_drake.planning.ocp_problem import (
+    MM,
     PlanningError,
     StrokeProblem,
     time_limit_error,
 )
 
-#: Millimetres per metre: z and d are in mm here.
-MM = 1000.0
 #: Half-bandwidth of the Newton system in the (lambda, z, d, psi) order.
 BAND = 4
 
 
-def _width_derivatives(problem, d_mm, psi):
+def width_derivatives(problem, d_mm, psi):
     """W (m) and dW/dd, dW/dpsi, d2W/dd dpsi, d2W/dpsi2 (per mm, rad)."""
     c_alpha, c_beta = problem.width_per_depth
     d = d_mm / MM
@@ -152,7 +151,7 @@ class _Stroke:
 
     def cost(self, z, psi):
         ref = self.problem.reference.width
-        width = _width_derivatives(self.problem, self.depth(z), psi)[0]
+        width = width_derivatives(self.problem, self.depth(z), psi)[0]
         force = (
             self.k_force * z + self.offset - self.problem.config.nominal_force
         )
@@ -173,7 +172,7 @@ class _Stroke:
         couplings are constant: ``w_rate``, ``w_psi``)."""
         problem = self.problem
         d = self.depth(z)
-        W, Wd, Wp, Wdp, Wpp = _width_derivatives(problem, d, psi)
+        W, Wd, Wp, Wdp, Wpp = width_derivatives(problem, d, psi)
         r = W - problem.reference.width
         w = 2 * self.w_width
         h_dd, h_dp, h_pp = w * Wd * Wd, w * (Wd * Wp + r * Wdp), w * (Wp * Wp)

@@ -25,7 +25,6 @@ from pydrake.solvers import (
     SolverOptions,
 )
 
-from drawing_drake import tool
 from drawing_drake.planning.ocp_problem import (
     PlanningError,
     StrokeProblem,
@@ -85,40 +84,15 @@ class NlpSolution:
     status: str  # the solver's own
 
 
-def width_residuals(problem: StrokeProblem, d_mm, psi):
-    """r = sqrt(dt) (W - W_ref) / sigma_W per sample, and its partial
-    derivatives in d (per mm) and psi; r^2 sums to the width cost."""
-    c_alpha, c_beta = problem.width_per_depth
-    scale = np.sqrt(problem.dt) / problem.config.width_tolerance
-    d = d_mm / MM
-    if problem.config.width_model == "swept":
-        cos, sin = np.cos(psi), np.sin(psi)
-        root = np.sqrt(c_alpha**2 * cos**2 + c_beta**2 * sin**2)
-        width = d * root
-        dr_dd = scale * root / MM
-        dr_dpsi = scale * d * (c_beta**2 - c_alpha**2) * sin * cos / root
-    else:
-        width = c_alpha * d * np.cos(psi)
-        dr_dd = scale * c_alpha * np.cos(psi) / MM
-        dr_dpsi = -scale * c_alpha * d * np.sin(psi)
-    return scale * (width - problem.reference.width), dr_dd, dr_dpsi
-
-
 def add_symbolic_width_costs(program: OcpProgram, problem) -> None:
-    """The width terms as one symbolic Expression cost per sample."""
-    c_alpha, c_beta = problem.width_per_depth
+    """The width terms as one symbolic Expression cost per sample, by the
+    problem's own width law."""
     weight = problem.dt / problem.config.width_tolerance**2
     # numpy flags "invalid" after its loops over Expressions: meaningless
     # for symbolic values (see tool.py).
     with np.errstate(invalid="ignore"):
         for t in range(problem.size):
-            d = program.d[t] / MM
-            if problem.config.width_model == "swept":
-                width = tool.swept_width(
-                    c_alpha * d, c_beta * d, program.psi[t]
-                )
-            else:
-                width = c_alpha * d * np.cos(program.psi[t])
+            width = problem.width(program.d[t] / MM, program.psi[t])
             error = width - problem.reference.width[t]
             program.prog.AddCost(weight * error * error)
 

@@ -42,6 +42,9 @@ from drawing_drake.ranges import Range, check_ranges, table
 from drawing_drake.stroke import ReferenceStroke
 
 SOLVERS = ("ipm", "snopt", "ipopt")
+#: Millimetres per metre: the solvers work in z and d in mm, so that the
+#: numbers they see are near 1.
+MM = 1000.0
 #: Solvers the planner had and no longer has, and what replaced them.
 REMOVED_SOLVERS = {
     "scp": "the Gauss-Newton SCP over Clarabel was removed; the banded "

@@ -11,10 +11,7 @@ import numpy as np
 import scipy.sparse as sparse
 from pydrake.solvers import MathematicalProgram
 
-from drawing_drake.planning.ocp_problem import StrokeProblem
-
-#: Millimetres per metre: z and d are in mm in the program.
-MM = 1000.0
+from drawing_drake.planning.ocp_problem import MM, StrokeProblem
 
 
 @dc.dataclass

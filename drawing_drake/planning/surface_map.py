@@ -9,7 +9,7 @@ import dataclasses as dc
 
 import numpy as np
 
-from drawing_drake.ranges import Range, check_ranges, table
+from drawing_drake.ranges import Range, table
 
 
 @dc.dataclass(kw_only=True)
@@ -34,9 +34,6 @@ class SurfaceMap:
                     z = z + c * dx**i * dy**j
         return z
 
-    def is_flat(self) -> bool:
-        return not any(c for row in self.coefficients for c in row)
-
 
 SURFACE_MAP_RANGES = table(
     SurfaceMap,
@@ -45,8 +42,3 @@ SURFACE_MAP_RANGES = table(
         "origin": Range(length=2, unit="m", note="[x0, y0] in P"),
     },
 )
-
-
-def validate_surface_map(surface: SurfaceMap) -> None:
-    """Raise InputError naming the field when ``surface`` is malformed."""
-    check_ranges(surface, "surface_map")
