@@ -106,8 +106,8 @@ def _options(solver_name: str, time_limit, print_file: Path, size: int):
         options.SetOption(sid, "Superbasics limit", size + 1)
         # A dense quasi-Newton Hessian: SNOPT's default for over 75
         # nonlinear variables is limited memory, which cannot learn this
-        # cost's curvature (five decades): 9,739 major iterations at N = 50
-        # against 98 (scripts/bench_nlp.py).
+        # cost's curvature (five decades): 10,000 major iterations (the
+        # limit) at N = 50 against 102 (scripts/bench_nlp.py).
         options.SetOption(sid, SNOPT_HESSIAN, "")
         options.SetOption(sid, "Major iterations limit", 10000)
         options.SetOption(sid, "Iterations limit", 1000000)

@@ -12,9 +12,8 @@ start, after ``heading.choose_heading_branches``):
   into the stats, and a failure raises PlanningError with that status; no
   other solver is run for them. They are far slower than the IPM, whose
   Newton model sees the cost's curvature (five decades) at once while
-  their quasi-Newton Hessians must learn it: SNOPT takes 0.1 s at N = 50
-  and 0.7-0.8 s at N = 100, IPOPT 6 s at N = 50 and fails at N = 100
-  (docs/planning.md, measured with scripts/bench_nlp.py).
+  their quasi-Newton Hessians must learn it (docs/planning.md,
+  scripts/bench_nlp.py).
 
 ``planner.time_limit`` bounds every solver's wall time; reaching it raises
 PlanningError naming the limit. scripts/bench_ocp.py compares the IPM with
