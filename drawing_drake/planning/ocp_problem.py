@@ -38,9 +38,19 @@ from drawing_drake.config import PlanningModelConfig, ToolConfig
 from drawing_drake.errors import InputError
 from drawing_drake.planning.nominal import rate_limited
 from drawing_drake.planning.surface_map import SurfaceMap
+from drawing_drake.ranges import Range, check_ranges, table
 from drawing_drake.stroke import ReferenceStroke
 
-SOLVERS = ("ipm", "scp", "snopt", "ipopt")
+SOLVERS = ("ipm", "snopt", "ipopt")
+#: Millimetres per metre: the solvers work in z and d in mm, so that the
+#: numbers they see are near 1.
+MM = 1000.0
+#: Solvers the planner had and no longer has, and what replaced them.
+REMOVED_SOLVERS = {
+    "scp": "the Gauss-Newton SCP over Clarabel was removed; the banded "
+    "interior-point method 'ipm', the default, plans to the same optimum "
+    "or lower",
+}
 #: The most samples one problem may have. Time and memory grow linearly:
 #: on 2 shared cores, 100k samples (13 min of drawing at dt = 8 ms) plan in
 #: 3.5-3.7 s and 0.31-0.34 GB with the default solver (scripts/bench_ocp.py
@@ -68,8 +78,7 @@ def time_limit_error(
 class PlannerConfig:
     """The OCP's weights, bounds and solver."""
 
-    # ipm (the banded interior-point method), scp (Gauss-Newton over
-    # Clarabel), snopt or ipopt.
+    # ipm (the banded interior-point method), snopt or ipopt.
     solver: str = "ipm"
     # "paper" (max law) or "swept" (the ellipse's exact extent).
     width_model: str = "paper"
@@ -87,10 +96,9 @@ class PlannerConfig:
     max_force: float = 4.0
     max_z_speed: float = 0.02
     max_psi_rate: float = 2.0
-    # The SCP's iteration limit and convergence tolerance (relative cost
-    # decrease).
+    # Iteration budget: the IPM stops after 50 times it; SNOPT and IPOPT
+    # keep their own limits.
     max_iterations: int = 60
-    tolerance: float = 1.0e-9
     # Wall-clock limit on the solve (s), for every solver; None: no limit.
     # Reaching it raises PlanningError.
     time_limit: float | None = None
@@ -99,57 +107,47 @@ class PlannerConfig:
     on_unreachable: str = "error"
 
 
+PLANNER_RANGES = table(
+    PlannerConfig,
+    {
+        "width_model": Range(choices=WIDTH_MODELS),
+        "width_tolerance": Range(gt=0, unit="m"),
+        "nominal_force": Range(gt=0, unit="N"),
+        "force_tolerance": Range(gt=0, unit="N"),
+        "z_speed_tolerance": Range(gt=0, unit="m/s"),
+        "psi_rate_tolerance": Range(gt=0, unit="rad/s"),
+        "min_force": Range(gt=0, unit="N", note="and < max_force"),
+        "max_force": Range(gt=0, unit="N"),
+        "max_z_speed": Range(gt=0, unit="m/s"),
+        "max_psi_rate": Range(gt=0, unit="rad/s"),
+        "max_iterations": Range(integer=True, ge=1, le=100000),
+        "time_limit": Range(gt=0, optional=True, unit="s"),
+        "on_unreachable": Range(choices=("error", "warn")),
+    },
+)
+
+
 def validate_planner(config: PlannerConfig) -> None:
-    """Raise InputError naming the first field out of range."""
+    """Raise InputError naming the first field out of range: the solver
+    (a removed one says what replaced it), ``PLANNER_RANGES``, then the
+    force bounds' order."""
+    if config.solver in REMOVED_SOLVERS:
+        raise InputError(
+            f"planner.solver = {config.solver!r}: "
+            f"{REMOVED_SOLVERS[config.solver]}. Valid solvers are "
+            f"{list(SOLVERS)}; leave planner.solver out for 'ipm'."
+        )
     if config.solver not in SOLVERS:
         raise InputError(
             f"planner.solver = {config.solver!r}: valid solvers are "
             f"{list(SOLVERS)}."
         )
-    if config.width_model not in WIDTH_MODELS:
-        raise InputError(
-            f"planner.width_model = {config.width_model!r}: valid models are "
-            f"{list(WIDTH_MODELS)}."
-        )
-    for name in (
-        "width_tolerance",
-        "force_tolerance",
-        "z_speed_tolerance",
-        "psi_rate_tolerance",
-        "max_z_speed",
-        "max_psi_rate",
-        "tolerance",
-        "nominal_force",
-    ):
-        value = getattr(config, name)
-        if not (math.isfinite(value) and value > 0):
-            raise InputError(f"planner.{name} = {value!r}: must be > 0.")
-    if not (0 < config.min_force < config.max_force < math.inf):
+    check_ranges(config, "planner")
+    if not config.min_force < config.max_force:
         raise InputError(
             f"planner force bounds [{config.min_force!r}, "
-            f"{config.max_force!r}] N are infeasible: need 0 < min_force < "
-            "max_force < inf."
-        )
-    iterations = config.max_iterations
-    if not (type(iterations) is int and 1 <= iterations <= 100000):
-        raise InputError(
-            f"planner.max_iterations = {iterations!r}: must be an integer in "
-            "[1, 100000]."
-        )
-    limit = config.time_limit
-    if limit is not None and not (
-        isinstance(limit, (int, float))
-        and not isinstance(limit, bool)
-        and math.isfinite(limit)
-        and limit > 0
-    ):
-        raise InputError(
-            f"planner.time_limit = {limit!r}: must be null (no limit) or > 0 s."
-        )
-    if config.on_unreachable not in ("error", "warn"):
-        raise InputError(
-            f"planner.on_unreachable = {config.on_unreachable!r}: valid "
-            "values are ['error', 'warn']."
+            f"{config.max_force!r}] N are infeasible: need min_force < "
+            "max_force."
         )
 
 
