@@ -141,9 +141,10 @@ def test_skipped_elements_are_counted(tmp_path):
     )
     drawing = read_svg(svg(tmp_path, body))
     assert len(drawing.paths) == 1
+    assert [f.color for f in drawing.fills] == ["#ff0000"]  # Hatched.
     assert drawing.skipped == {
         "no stroke and no fill": 1,
-        "fill only, no stroke (hatching is a later slice)": 2,
+        "fills of open subpaths (not hatched; close them: Z)": 1,
         "text or image (not drawn; convert text to paths)": 1,
     }
 
@@ -227,7 +228,10 @@ def test_a_three_turn_spiral_is_refused_at_gamma_50(tmp_path, gamma50):
 
 
 def test_a_closed_circle_is_fine_at_gamma_50(tmp_path, gamma50):
-    body = '<circle cx="100" cy="75" r="15" stroke="black" stroke-width=".9"/>'
+    body = (
+        '<circle cx="100" cy="75" r="15" stroke="black" stroke-width=".9" '
+        'fill="none"/>'
+    )
     plan = plan_drawing(read_svg(svg(tmp_path, body)), gamma50)
     assert len(plan.paths) == 1
 
@@ -499,7 +503,7 @@ def test_a_drawing_writes_its_runs_sheet_and_errors(drawn):
     assert document["drawn"]["paths"] == 3
     manifest = json.loads((out / ".drawing-drake-manifest.json").read_text())
     assert manifest["kind"] == "drawing"
-    for name in ("sheet.png", "widths.png", "summary.md"):
+    for name in ("sheet.png", "widths.png", "widths.svg", "summary.md"):
         assert name in manifest["files"]
     canvases, errors = [], []
     summary = (out / "summary.md").read_text()

@@ -12,6 +12,7 @@ width errors and ``drawing.yaml`` (``drawing.drawn``; docs/design.md).
 from pathlib import Path
 
 from drawing_drake.cli.options import add_out, add_scenario_options, finite
+from drawing_drake.drawing.hatch import DEFAULT_OVERLAP
 from drawing_drake.errors import InputError
 from drawing_drake.outputs import Outputs
 
@@ -54,6 +55,22 @@ def add_parser(commands) -> None:
         metavar="MARGIN",
         help="scale the drawing uniformly onto the sheet less MARGIN (m) "
         "on every side, centred; stroke widths are not scaled",
+    )
+    draw.add_argument(
+        "--hatch-overlap",
+        type=finite,
+        default=DEFAULT_OVERLAP,
+        metavar="F",
+        help="fills: neighbouring hatch lines overlap by this fraction of "
+        "their width (default %(default)s)",
+    )
+    draw.add_argument(
+        "--hatch-angle",
+        type=finite,
+        default=None,
+        metavar="RAD",
+        help="fills: the hatch lines' direction from P's x axis (rad); "
+        "default the direction of fewest lines",
     )
     draw.add_argument(
         "--correct-every",
@@ -123,6 +140,8 @@ def run(args) -> int:
             offset=args.offset,
             fit=args.fit,
             resharpen_every=args.resharpen_every,
+            hatch_overlap=args.hatch_overlap,
+            hatch_angle=args.hatch_angle,
         )
         name = None if args.scenario is None else str(args.scenario)
         if args.dry_run:
@@ -169,7 +188,6 @@ def drawn_summary(drawing, out) -> str:
 def summary(plan, out, *, drawn: bool = False) -> str:
     """A few lines about a drawing plan (``drawn``: without the files)."""
     skipped = sum(plan.skipped.values())
-    filled = sum(p.fill is not None for p in plan.paths)
     saved = plan.pen_up_svg_order - plan.pen_up
     lines = [
         f"{len(plan.paths)} paths, {plan.length * 1e3:.1f} mm pen-down, "
@@ -186,14 +204,22 @@ def summary(plan, out, *, drawn: bool = False) -> str:
             f"{n} {why}" for why, n in sorted(plan.skipped.items())
         )
         lines.append(f"skipped {skipped}: {reasons}")
-    if filled:
-        lines.append(
-            f"{filled} closed paths have a fill: recorded, not hatched "
-            "(a later slice)"
-        )
+    lines.extend(fill_summary(fill) for fill in plan.fills)
     if not drawn:
         lines.append(
             f"wrote {Path(out) / 'drawing.yaml'} and {len(plan.paths)} "
             f"paths in {Path(out) / 'paths'}"
         )
     return "\n".join(lines)
+
+
+def fill_summary(fill) -> str:
+    """One line about a hatched fill: its passes against a round tip's."""
+    return (
+        f"fill {fill.label}: {fill.lines} hatch lines at "
+        f"{fill.spacing[0] * 1e3:.3f}-{fill.spacing[1] * 1e3:.3f} mm "
+        f"(the ellipse's major width {fill.width * 1e3:.3f} mm at d = "
+        f"{fill.depth[0] * 1e3:.3f} mm, {fill.overlap:.0%} overlap); a "
+        f"round tip of the same wear ({fill.round_width * 1e3:.3f} mm) "
+        f"needs {fill.round_lines}: {fill.ratio:.2f}x"
+    )

@@ -1,5 +1,6 @@
 """A drawn drawing's directory: ``drawing.yaml``, ``paths/NNN_<id>/`` (one
-run log per path), ``sheet.png``, ``widths.png`` and ``summary.md``.
+run log per path), ``sheet.png``, ``widths.png``, ``widths.svg`` and
+``summary.md``.
 
 docs/design.md ("The drawn drawing") gives the format. Lengths and depths
 in m, frame P; times in s; the summary and the figure show widths in um.
@@ -17,6 +18,11 @@ import yaml
 from drawing_drake.drawing.draw import Drawing, DrawnPath, draw_drawing
 from drawing_drake.drawing.plan import DrawingPlan
 from drawing_drake.drawing.result import PATHS, path_names, plan_document
+from drawing_drake.drawing.widths_svg import (
+    COLOR_MAP,
+    error_limit,
+    widths_svg,
+)
 from drawing_drake.files import (
     AtomicDirectory,
     atomic_write_bytes,
@@ -29,6 +35,7 @@ FORMAT = "drawing-drake-drawing/1"
 DRAWING_FILE = "drawing.yaml"
 SHEET_FILE = "sheet.png"
 WIDTHS_FIGURE = "widths.png"
+WIDTHS_SVG = "widths.svg"
 SUMMARY_FILE = "summary.md"
 
 
@@ -66,6 +73,9 @@ def write_drawing(
             raise RuntimeError("the sheet's photograph: OpenCV cannot encode")
         atomic_write_bytes(staging / SHEET_FILE, png.tobytes())
         save_figure(widths_figure(drawing), staging / WIDTHS_FIGURE)
+        atomic_write_text(
+            staging / WIDTHS_SVG, widths_svg(drawing, drawing_error(drawing))
+        )
         atomic_write_text(staging / SUMMARY_FILE, summary_text(drawing))
         _write_document(staging, drawing, scenario_name, complete=True)
     return drawing
@@ -196,7 +206,45 @@ def summary_text(drawing: Drawing) -> str:
             f"{p.predicted[1] * 1e3:.4f} / {p.estimated[1] * 1e3:.4f} / "
             f"{world} |"
         )
+    lines.extend(_fills_section(drawing))
     return "\n".join(lines) + "\n"
+
+
+def _fills_section(drawing: Drawing) -> list[str]:
+    """summary.md's fills: passes against a round tip's, and the error."""
+    if not drawing.plan.fills:
+        return []
+    lines = [
+        "",
+        "## Fills",
+        "",
+        "Each fill is hatched along the ellipse's major axis, each line "
+        "asked the major width at the depth predicted along it; a round "
+        "tip of the same wear (the same cone at gamma = 0, at the fill's "
+        "first depth) needs the passes shown.",
+        "",
+        "| fill | lines | spacing (mm) | major width (mm) | round tip "
+        "(mm) | round tip's lines | ratio | width error (um) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for fill in drawing.plan.fills:
+        mine = [p for p in drawing.paths if p.path.hatch == fill.id]
+        errors = [
+            np.abs(p.widths - p.path.reference.width)[np.isfinite(p.widths)]
+            for p in mine
+        ]
+        found = np.concatenate(errors) if errors else np.zeros(0)
+        error = float(np.mean(found)) if found.size else math.nan
+        drawn = f"{len(mine)}/{fill.lines}" if len(mine) < fill.lines else ""
+        lines.append(
+            f"| {fill.id} | {fill.lines} | {fill.spacing[0] * 1e3:.3f}-"
+            f"{fill.spacing[1] * 1e3:.3f} | {fill.width * 1e3:.3f} | "
+            f"{fill.round_width * 1e3:.3f} | {fill.round_lines} | "
+            f"{fill.ratio:.2f}x | {_um(error)}"
+            + (f" ({drawn} drawn)" if drawn else "")
+            + " |"
+        )
+    return lines
 
 
 def _um(value: float) -> str:
@@ -209,8 +257,7 @@ def widths_figure(drawing: Drawing):
     figure = new_figure(figsize=(8, 6))
     axes = figure.add_subplot(1, 1, 1)
     errors = [(p.widths - p.path.reference.width) * 1e6 for p in drawing.paths]
-    finite = np.concatenate([e[np.isfinite(e)] for e in errors] or [[0.0]])
-    limit = max(float(np.max(np.abs(finite))) if finite.size else 0.0, 1.0)
+    limit = error_limit(drawing)
     scatter = None
     for p, error in zip(drawing.paths, errors, strict=True):
         reference = p.path.reference
@@ -222,7 +269,7 @@ def widths_figure(drawing: Drawing):
             y[found],
             c=error[found],
             s=4,
-            cmap="coolwarm",
+            cmap=COLOR_MAP,
             vmin=-limit,
             vmax=limit,
         )

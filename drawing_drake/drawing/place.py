@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from drawing_drake.drawing.svg import SvgDrawing, SvgPath
+from drawing_drake.drawing.svg import SvgDrawing, SvgFill, SvgPath
 from drawing_drake.errors import InputError
 from drawing_drake.stroke import ReferenceStroke
 
@@ -45,7 +45,8 @@ class Placement:
 
 
 def extent(paths) -> tuple[np.ndarray, np.ndarray]:
-    """The (lower-left, upper-right) corners (m) of the paths' points."""
+    """The (lower-left, upper-right) corners (m) of the points of
+    ``paths`` (anything with ``points``: paths, fills)."""
     points = np.vstack([p.points for p in paths])
     return points.min(axis=0), points.max(axis=0)
 
@@ -83,7 +84,7 @@ def placement(
             f"{width:g} x {height:g} m sheet (paper.size): at most "
             f"{min(width, height) / 2:g} m."
         )
-    low, high = extent(drawing.paths)
+    low, high = extent([*drawing.paths, *drawing.fills])
     span = high - low
     scales = [room[i] / span[i] for i in range(2) if span[i] > 1e-12]
     scale = min(scales) if scales else 1.0
@@ -100,6 +101,13 @@ def place(path: SvgPath, where: Placement) -> SvgPath:
     """``path`` in P; its widths unchanged."""
     points = where.scale * path.points + np.asarray(where.offset)
     return dc.replace(path, points=points)
+
+
+def place_fill(fill: SvgFill, where: Placement) -> SvgFill:
+    """``fill``'s region in P."""
+    offset = np.asarray(where.offset)
+    rings = [where.scale * ring + offset for ring in fill.rings]
+    return dc.replace(fill, rings=rings)
 
 
 def sample(path: SvgPath, speed: float, dt: float) -> ReferenceStroke:

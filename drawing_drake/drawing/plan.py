@@ -22,6 +22,10 @@ does not change pen-up. A path is refused when:
   through more than the UR5e's wrist can follow (+-2 pi), even started
   whole turns away (``motion.turns_to_fit``), or a point is out of the
   arm's reach (IK at every ``IK_EVERY``-th sample).
+
+A filled region becomes hatch lines (``fill``, ``hatch``), each a path
+like any other, checked as above; the region is one unit of the order,
+its lines hatched at the depth the drawing reaches it.
 """
 
 import dataclasses as dc
@@ -30,13 +34,16 @@ import math
 import numpy as np
 
 from drawing_drake.config import DEFAULT_SHEET
-from drawing_drake.drawing.order import (
-    order_paths,
-    oriented,
-    pen_up_distance,
-    svg_order,
+from drawing_drake.drawing import fill as filled
+from drawing_drake.drawing.hatch import DEFAULT_OVERLAP, check_overlap
+from drawing_drake.drawing.order import order_paths, oriented
+from drawing_drake.drawing.place import (
+    Placement,
+    place,
+    place_fill,
+    placement,
+    sample,
 )
-from drawing_drake.drawing.place import Placement, place, placement, sample
 from drawing_drake.drawing.svg import SvgDrawing
 from drawing_drake.errors import InputError
 from drawing_drake.stroke import MAX_DT, MAX_SPEED, MIN_DT, ReferenceStroke
@@ -59,6 +66,7 @@ class PlannedPath:
       depth: [before, after] predicted tip depth (m).
       pen_up_before: travel (m) from the previous path's end (0 for the
         first).
+      hatch: the id of the fill it hatches, None for a drawn path.
     """
 
     id: str
@@ -71,6 +79,7 @@ class PlannedPath:
     drawable: tuple[float, float]
     depth: tuple[float, float]
     pen_up_before: float
+    hatch: str | None = None
 
 
 @dc.dataclass(frozen=True)
@@ -86,8 +95,9 @@ class DrawingPlan:
       paths: in drawing order.
       pen_up: pen-up travel (m) in this order.
       pen_up_svg_order: pen-up travel (m) in the SVG's order, each path
-        as written.
+        as written, each fill's lines as hatched.
       skipped: elements left out, by why.
+      fills: how each filled region is hatched, in drawing order.
     """
 
     source: str
@@ -100,6 +110,7 @@ class DrawingPlan:
     pen_up: float
     pen_up_svg_order: float
     skipped: dict[str, int]
+    fills: list[filled.FillPlan] = dc.field(default_factory=list)
 
     @property
     def length(self) -> float:
@@ -121,16 +132,22 @@ def plan_drawing(
     offset=None,
     fit: float | None = None,
     resharpen_every: int = 0,
+    hatch_overlap: float = DEFAULT_OVERLAP,
+    hatch_angle: float | None = None,
 ) -> DrawingPlan:
     """Place, order and check ``drawing`` for ``scenario``'s pencil.
 
     With ``resharpen_every`` K > 0 the pencil is re-sharpened after every
     K paths, as ``draw --resharpen-every`` draws it: the predicted depth
-    returns to ``tool.d0`` before path K + 1, 2K + 1, ...
+    returns to ``tool.d0`` before path K + 1, 2K + 1, ... (and the hatch
+    lines are spaced for the sharpened tip, which may come part-way).
+    Fills are hatched with lines overlapping by ``hatch_overlap`` (a
+    fraction of the width), running at ``hatch_angle`` (rad from P's x
+    axis; None: the direction of fewest passes).
 
     Raises:
       InputError: the first path refused (see the module's docstring),
-        naming it and why, or a bad speed, step or placement.
+        naming it and why, or a bad speed, step, overlap or placement.
     """
     if not (math.isfinite(speed) and 0 < speed <= MAX_SPEED):
         raise InputError(
@@ -142,55 +159,186 @@ def plan_drawing(
             f"--dt {dt!r} s: must be in [{MIN_DT:g}, {MAX_DT:g}] s (the "
             "project's strokes use 0.008)."
         )
+    overlap = check_overlap(hatch_overlap)
+    if hatch_angle is not None and not math.isfinite(hatch_angle):
+        raise InputError(
+            f"--hatch-angle {hatch_angle!r} rad: must be finite (the hatch "
+            "lines' direction from P's x axis)."
+        )
     sheet = tuple(
         min(float(a), b)
         for a, b in zip(scenario.paper.size, DEFAULT_SHEET, strict=True)
     )
     where = placement(drawing, sheet, offset=offset, fit=fit)
     placed = [place(p, where) for p in drawing.paths]
-    for path in placed:
+    regions = [place_fill(f, where) for f in drawing.fills]
+    for path in [*placed, *regions]:
         _check_on_sheet(path, sheet, scenario.paper.size)
-    visits = order_paths(placed)
-    force = float(scenario.planner.nominal_force)
-    depth = float(scenario.tool.d0)
-    planned = []
-    previous_end = None
-    for k, visit in enumerate(visits):
-        if resharpen_every and k and k % resharpen_every == 0:
-            depth = float(scenario.tool.d0)
-        path = oriented(placed[visit.index], visit)
-        reference = sample(path, speed, dt)
-        after = _check_path(path.label, reference, depth, force, scenario)
-        start = reference.positions()[0]
-        gap = 0.0 if previous_end is None else np.hypot(*(start - previous_end))
-        previous_end = reference.positions()[-1]
-        planned.append(
-            PlannedPath(
-                id=path.id,
-                label=path.label,
-                element=path.element,
-                closed=path.closed,
-                fill=path.fill,
-                reversed=visit.reversed,
-                reference=reference,
-                drawable=drawable_widths(depth, scenario),
-                depth=(depth, after),
-                pen_up_before=float(gap),
-            )
-        )
-        depth = after
+    walk = _Walk(scenario, speed, dt, resharpen_every, overlap)
+    units = walk.order_units(placed, regions, hatch_angle)
+    for visit in order_paths(units):
+        if visit.index < len(placed):
+            path = oriented(placed[visit.index], visit)
+            walk.path(path, reversed_=visit.reversed)
+        else:
+            k, region, angle = walk.units[visit.index - len(placed)]
+            turn = math.pi if visit.reversed else 0.0
+            walk.fill(k, region, angle + turn)
     return DrawingPlan(
         source=drawing.source,
         placement=where,
         sheet=sheet,
         speed=speed,
         dt=dt,
-        force=force,
-        paths=planned,
-        pen_up=pen_up_distance(placed, visits),
-        pen_up_svg_order=pen_up_distance(placed, svg_order(placed)),
-        skipped=drawing.skipped,
+        force=walk.force,
+        paths=walk.planned,
+        pen_up=sum(p.pen_up_before for p in walk.planned),
+        pen_up_svg_order=walk.svg_order_pen_up(placed, regions),
+        skipped={**drawing.skipped, **walk.skipped},
+        fills=walk.fills,
     )
+
+
+class _Walk:
+    """The drawing order walked path by path: each checked and worn from
+    the depth before it; each fill hatched at the depth it is reached."""
+
+    def __init__(self, scenario, speed, dt, resharpen_every, overlap):
+        self.scenario = scenario
+        self.speed, self.dt = speed, dt
+        self.resharpen_every = resharpen_every
+        self.overlap = overlap
+        self.force = float(scenario.planner.nominal_force)
+        self.depth = float(scenario.tool.d0)
+        self.planned: list[PlannedPath] = []
+        self.fills: list[filled.FillPlan] = []
+        self.units: list = []  # (k, region, angle) per fill ordered
+        self.hatched: dict[int, list] = {}  # fill k -> its lines' ends
+        self.previous_end = None
+        self.skipped: dict[str, int] = {}
+
+    def order_units(self, placed, regions, angle):
+        """The paths and, after them, one unit per fill (its lines as
+        hatched at the sharpened tip)."""
+        units = list(placed)
+        for k, region in enumerate(regions):
+            chosen = filled.lines_angle(
+                region, self.scenario, self.overlap, angle
+            )
+            guess = self._hatch(region, chosen, float(self.scenario.tool.d0))
+            if not guess.lines:
+                self._skip("fills too small to hatch (no line one step long)")
+                continue
+            self.units.append((k, region, chosen))
+            units.append(filled.order_unit(region, guess.lines))
+        return units
+
+    def _skip(self, why: str) -> None:
+        self.skipped[why] = self.skipped.get(why, 0) + 1
+
+    def _hatch(self, region, angle, depth, **kwargs):
+        floor = float(self.scenario.tool.d0) if self.resharpen_every else None
+        return filled.hatch_at(
+            region,
+            self.scenario,
+            angle=angle,
+            depth=depth,
+            overlap=self.overlap,
+            min_length=self.speed * self.dt,
+            floor_depth=floor,
+            **kwargs,
+        )
+
+    def _sharpen(self) -> None:
+        k = len(self.planned)
+        if self.resharpen_every and k and k % self.resharpen_every == 0:
+            self.depth = float(self.scenario.tool.d0)
+
+    def path(self, path, *, reversed_=False, hatch=None) -> None:
+        """Check and plan ``path`` (oriented; ``reversed_`` from its SVG
+        end) from the current depth; ``hatch``: the fill it hatches."""
+        self._sharpen()
+        reference = sample(path, self.speed, self.dt)
+        depth = self.depth
+        after = _check_path(
+            path.label, reference, depth, self.force, self.scenario
+        )
+        start = reference.positions()[0]
+        gap = (
+            0.0
+            if self.previous_end is None
+            else np.hypot(*(start - self.previous_end))
+        )
+        self.previous_end = reference.positions()[-1]
+        self.planned.append(
+            PlannedPath(
+                id=path.id,
+                label=path.label,
+                element=path.element,
+                closed=path.closed,
+                fill=path.fill,
+                reversed=bool(reversed_),
+                reference=reference,
+                drawable=drawable_widths(depth, self.scenario),
+                depth=(depth, after),
+                pen_up_before=float(gap),
+                hatch=hatch,
+            )
+        )
+        self.depth = after
+
+    def fill(self, k, region, angle) -> None:
+        """Hatch fill ``k``, ``region``, with lines at ``angle`` (rad) from
+        the current depth, its lines planned as paths."""
+        before = self.depth
+        drawn = self._hatch(region, angle, before, entry=self.previous_end)
+        round_tip = self._hatch(
+            region,
+            angle,
+            before,
+            entry=self.previous_end,
+            width=filled.round_width,
+        )
+        first = len(self.planned) + 1
+        count = len(drawn.lines)
+        if not count:
+            self._skip("fills too small to hatch (no line one step long)")
+            return
+        for number, line in enumerate(drawn.lines, start=1):
+            self._sharpen()
+            path = filled.line_path(
+                region, number, count, line, self.depth, self.scenario
+            )
+            self.path(path, hatch=region.id)
+        self.hatched[k] = drawn.lines
+        self.fills.append(
+            filled.fill_plan(
+                region,
+                drawn,
+                round_tip,
+                overlap=self.overlap,
+                depth=(before, self.depth),
+                orders=(first, len(self.planned)),
+                tool_config=self.scenario.tool,
+            )
+        )
+
+    def svg_order_pen_up(self, placed, regions) -> float:
+        """Pen-up travel (m) in the SVG's order: each path as written, each
+        fill's lines as hatched, a fill before its own outline."""
+        ends = []
+        for k in range(len(placed) + 1):
+            for j, region in enumerate(regions):
+                if region.after_paths == k and j in self.hatched:
+                    ends.extend(self.hatched[j])
+            if k < len(placed):
+                ends.append((placed[k].points[0], placed[k].points[-1]))
+        return float(
+            sum(
+                np.hypot(*(after[0] - before[1]))
+                for before, after in zip(ends, ends[1:], strict=False)
+            )
+        )
 
 
 def drawable_widths(d: float, scenario) -> tuple[float, float]:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import yaml
 
+from drawing_drake.drawing.fill import FillPlan
 from drawing_drake.drawing.plan import DrawingPlan
 from drawing_drake.files import AtomicDirectory, atomic_write_text
 from drawing_drake.stroke import write_reference
@@ -62,6 +63,7 @@ def plan_document(plan: DrawingPlan, scenario_name: str | None) -> dict:
                 "tip_depth": [float(v) for v in path.depth],
                 "pen_up_before": float(path.pen_up_before),
                 "fill": path.fill,
+                "hatch": path.hatch,
             }
         )
     where = plan.placement
@@ -79,6 +81,7 @@ def plan_document(plan: DrawingPlan, scenario_name: str | None) -> dict:
         "dt": float(plan.dt),
         "force": float(plan.force),
         "skipped": dict(sorted(plan.skipped.items())),
+        "fills": [fill_entry(f) for f in plan.fills],
         "paths": paths,
         "totals": {
             "paths": len(plan.paths),
@@ -86,11 +89,40 @@ def plan_document(plan: DrawingPlan, scenario_name: str | None) -> dict:
             "pen_up": float(plan.pen_up),
             "pen_up_svg_order": float(plan.pen_up_svg_order),
             "drawing_time": float(plan.drawing_time),
+            "hatch_lines": sum(f.lines for f in plan.fills),
             "tip_depth": [
                 float(plan.paths[0].depth[0]),
                 float(plan.paths[-1].depth[1]),
             ],
         },
+    }
+
+
+def fill_entry(fill: FillPlan) -> dict:
+    """One fill's entry in ``drawing.yaml``'s ``fills``."""
+    return {
+        "id": fill.id,
+        "label": fill.label,
+        "element": fill.element,
+        "color": fill.color,
+        "rule": fill.rule,
+        "angle": float(fill.angle),
+        "overlap": float(fill.overlap),
+        "lines": fill.lines,
+        "orders": [int(v) for v in fill.orders],
+        "scanlines": fill.scanlines,
+        "spacing": [float(v) for v in fill.spacing],
+        "width": float(fill.width),
+        "length": float(fill.length),
+        "pen_up": float(fill.pen_up),
+        "tip_depth": [float(v) for v in fill.depth],
+        "dropped": fill.dropped,
+        "round_tip": {
+            "width": float(fill.round_width),
+            "lines": fill.round_lines,
+            "length": float(fill.round_length),
+        },
+        "ratio": float(fill.ratio),
     }
 
 

@@ -21,13 +21,19 @@ What is read:
   length from the element's start (over all its subpaths, in order) to its
   end and interpolated linearly between; one value is a constant width.
   It replaces ``stroke-width`` for that element.
-- ``fill`` on a closed path is recorded (SVG's default fill is black, so
-  a closed shape without ``fill="none"`` has one); it is not drawn:
-  hatching is a later slice.
+- ``fill`` (SVG's default is black, so a shape without ``fill="none"``
+  has one) on an element's closed subpaths makes one ``SvgFill``: the
+  region its rings enclose by ``fill-rule`` (``nonzero``, SVG's default,
+  or ``evenodd``), hatched by ``hatch``. A ``line`` is never filled (as
+  in SVG). A stroked, filled element gives both its outline paths and
+  its fill.
 
 Skipped, with a count: elements with no stroke (``stroke="none"`` or
-none given; SVG's default) and no fill, filled elements with no stroke
-(nothing to outline), text and images, and subpaths of zero length.
+none given; SVG's default) and no fill, the fill of an open subpath (SVG
+would close it; here it is not hatched: close it with ``Z``), text and
+images, and subpaths of zero length. Refused: a fill by a gradient or a
+pattern (``url(...)``: one pencil lays one tone) and a fill-rule other
+than SVG's two.
 """
 
 import dataclasses as dc
@@ -96,20 +102,53 @@ class SvgPath:
 
 
 @dc.dataclass(frozen=True)
+class SvgFill:
+    """One filled region of a drawing: an element's closed subpaths.
+
+    Attributes:
+      id: the element's ``id``, else ``<tag>K`` by document order (as its
+        outline's, without ``:K``).
+      label: how messages name it, e.g. ``path 'shade'``.
+      element: the SVG element's tag.
+      rings: the closed subpaths, each an (M, 2) polyline (m), its last
+        point its first, frame D or, once placed, P.
+      rule: SVG's ``fill-rule``: ``nonzero`` or ``evenodd``.
+      color: the fill colour, ``#rrggbb``.
+      after_paths: how many of the drawing's paths come before it in
+        document order (SVG paints a fill before its own outline).
+    """
+
+    id: str
+    label: str
+    element: str
+    rings: list[np.ndarray]
+    rule: str
+    color: str
+    after_paths: int
+
+    @property
+    def points(self) -> np.ndarray:
+        """Every ring's points, (M, 2) (m)."""
+        return np.vstack(self.rings)
+
+
+@dc.dataclass(frozen=True)
 class SvgDrawing:
-    """An SVG's paths, in frame D.
+    """An SVG's paths and fills, in frame D.
 
     Attributes:
       source: the file's name, for messages.
       size: the drawing's physical [width, height] (m).
       paths: in document order.
       skipped: why elements or subpaths were left out, with how many.
+      fills: the filled regions, in document order.
     """
 
     source: str
     size: tuple[float, float]
     paths: list[SvgPath]
     skipped: dict[str, int]
+    fills: list[SvgFill] = dc.field(default_factory=list)
 
 
 def read_svg(path) -> SvgDrawing:
@@ -137,6 +176,7 @@ def read_svg(path) -> SvgDrawing:
     _check_size(path, svg)
     height = size_px[1] * PX
     paths: list[SvgPath] = []
+    fills: list[SvgFill] = []
     skipped: Counter = Counter()
     count = Counter()
     for element in elements:
@@ -149,26 +189,42 @@ def read_svg(path) -> SvgDrawing:
         tag = _TAGS[name]
         count[tag] += 1
         stroked = _has_paint(element.stroke)
-        filled = _has_paint(element.fill)
-        if not stroked:
-            why = "fill only, no stroke (hatching is a later slice)"
-            skipped[why if filled else "no stroke and no fill"] += 1
+        filled = tag != "line" and _has_paint(element.fill)
+        if not (stroked or filled):
+            skipped["no stroke and no fill"] += 1
             continue
         index = sum(count.values())
-        found = _element_paths(element, tag, index, height, path, skipped)
-        paths.extend(found)
-    if not paths:
+        base, label = _names(element, tag, index)
+        subpaths = _kept_subpaths(element, skipped)
+        if filled:
+            found = _fill(element, tag, base, label, subpaths, height, path)
+            if found is not None:
+                fills.append(dc.replace(found, after_paths=len(paths)))
+            open_subpaths = sum(not closed for _, closed in subpaths)
+            if open_subpaths:
+                why = "fills of open subpaths (not hatched; close them: Z)"
+                skipped[why] += open_subpaths
+        if stroked:
+            paths.extend(
+                _element_paths(
+                    element, tag, base, label, subpaths, height, path
+                )
+            )
+    if not paths and not fills:
         what = ", ".join(f"{n} {why}" for why, n in sorted(skipped.items()))
         raise InputError(
-            f"{path}: the drawing is empty: no stroked path to draw"
+            f"{path}: the drawing is empty: no stroked path or filled shape "
+            "to draw"
             + (f" ({what})" if what else "")
-            + '; give lines, paths or shapes a stroke (stroke="black").'
+            + '; give lines, paths or shapes a stroke (stroke="black") or '
+            "close a filled one."
         )
     return SvgDrawing(
         source=str(path),
         size=(size_px[0] * PX, height),
         paths=paths,
         skipped=dict(skipped),
+        fills=fills,
     )
 
 
@@ -192,10 +248,8 @@ def _has_paint(color) -> bool:
     return color is not None and color.value is not None and color.alpha > 0
 
 
-def _element_paths(element, tag, index, height, source, skipped):
-    """The element's subpaths as SvgPaths in frame D."""
-    import svgelements
-
+def _names(element, tag, index) -> tuple[str, str]:
+    """(id base, label) of an element: its ``id``, else ``<tag>K``."""
     element_id = element.values.get("id") or element.id
     base = str(element_id) if element_id else f"{tag}{index}"
     label = (
@@ -203,19 +257,71 @@ def _element_paths(element, tag, index, height, source, skipped):
         if element_id
         else f"element {index} ({tag}, in document order)"
     )
-    subpaths = _subpaths(svgelements.Path(element), svgelements)
+    return base, label
+
+
+def _kept_subpaths(element, skipped):
+    """(points in px, closed) per subpath, dots counted and left out."""
+    import svgelements
+
     kept = []
-    for points, closed in subpaths:
+    for points, closed in _subpaths(svgelements.Path(element), svgelements):
         if len(points) < 2 or _length(points) < MIN_LENGTH:
             skipped["zero-length subpaths (dots)"] += 1
             continue
         kept.append((points, closed))
-    if not kept:
+    return kept
+
+
+def _to_drawing_frame(points, height) -> np.ndarray:
+    """px points (SVG, y down) in frame D (m, y up)."""
+    return np.column_stack([points[:, 0] * PX, height - points[:, 1] * PX])
+
+
+def _fill(element, tag, base, label, subpaths, height, source):
+    """The element's filled region (its closed subpaths), or None."""
+    text = str(element.values.get("fill", "")).strip()
+    if text.startswith("url("):
+        raise InputError(
+            f"{source}: {label}: fill={text!r} is a gradient or a pattern; "
+            'a pencil hatch lays one tone: give a colour (fill="gray") or '
+            'fill="none".'
+        )
+    rule = str(element.values.get("fill-rule") or "nonzero").strip().lower()
+    if rule not in ("nonzero", "evenodd"):
+        raise InputError(
+            f"{source}: {label}: fill-rule={rule!r}; valid are nonzero (the "
+            "default) and evenodd."
+        )
+    rings = [
+        _to_drawing_frame(points, height)
+        for points, closed in subpaths
+        if closed
+    ]
+    if not rings:
+        return None
+    for ring in rings:
+        ring[-1] = ring[0]
+    return SvgFill(
+        id=base,
+        label=label,
+        element=tag,
+        rings=rings,
+        rule=rule,
+        color="#{:02x}{:02x}{:02x}".format(*_rgb(element.fill)),
+        after_paths=0,
+    )
+
+
+def _element_paths(element, tag, base, label, subpaths, height, source):
+    """The element's subpaths as stroked SvgPaths in frame D."""
+    if not subpaths:
         return []
+    kept = subpaths
     lengths = [_length(p) for p, _ in kept]
     widths = _element_widths(element, label, source, sum(lengths))
     fill = None
-    if _has_paint(element.fill):
+    if tag != "line" and _has_paint(element.fill):
         fill = "#{:02x}{:02x}{:02x}".format(*_rgb(element.fill))
     found = []
     start = 0.0
@@ -223,15 +329,12 @@ def _element_paths(element, tag, index, height, source, skipped):
         arc = start + _arc(points)
         start = arc[-1]
         several = len(kept) > 1
-        points_D = np.column_stack(
-            [points[:, 0] * PX, height - points[:, 1] * PX]
-        )
         found.append(
             SvgPath(
                 id=f"{base}:{k}" if several else base,
                 label=f"{label}, subpath {k}" if several else label,
                 element=tag,
-                points=points_D,
+                points=_to_drawing_frame(points, height),
                 widths=widths(arc),
                 closed=closed,
                 fill=fill if closed else None,
