@@ -27,20 +27,21 @@ placed from the region's low edge (least v) upwards:
 
 Drawing order (boustrophedon cells): consecutive scanlines' intervals that
 overlap one to one (in u) form a cell; where the region splits or merges
-(round a hole, at a fork) new cells start. Cells are drawn whole, in the
-order they start (by scanline, then by u), each line by line from its
-first scanline; each line starts at the end nearer the pen, so a cell's
-lines alternate direction. The pen-up travel is then the short hop from
-line to line, and one move per cell.
+(round a hole, at a fork) new cells start, those started on one scanline
+a group. Groups are drawn in the order they start; in a group, the cell
+with a first-line end nearest the pen next; each cell whole, line by
+line from its first scanline, each line from the end nearer the pen, so
+a cell's lines alternate direction. The pen-up travel is then the short
+hop from line to line, and one move per cell.
 
 The tip wears as it draws, ``d += wear_per_length L`` (the planning
 model's ``K_d F``, per m of line), so later lines are wider and may lie
-further apart. In the order above, the line drawn first on scanline j is
-the earliest-started cell's: every cell before it has ended, every other
-line on scanlines j and j + 1 is drawn after it. Its depth bounds them
-all, so spacing by its width never leaves a gap (with the model's widths):
-the spacing follows the wear as the lines are planned, from what is known
-when scanline j is placed.
+further apart. In the order above, every line on scanlines j and j + 1 is
+drawn after the groups that ended before the earliest group still on
+scanline j, and after its own cell's lines before j: that depth
+(``_Walk.bound``, the least over that group's cells) bounds them all, so
+spacing by its width leaves no gap (with the model's widths), and the
+spacing follows the wear from what is known when scanline j is placed.
 
 Intervals shorter than ``min_length`` (a chord at a sharp tip of the
 region, shorter than one sample step) are dropped and counted.
