@@ -7,11 +7,14 @@ width law assumes: 20 tiles of 36 x 30 mm, each a letter 15 mm tall
 four tiles, a circle of radius 10 mm, beside a 9-11 mm horizontal and a
 12-14 mm vertical line: 60 paths (16 letters, 4 circles, 40 lines), three
 widths (0.95, 1.0, 1.05 mm, cycling), 1.31 m pen-down. One circle is
-filled: its fill is recorded, not hatched (hatching is not built), so only
-its outline is drawn. Every tile mixes kinds and the drawing's order (by
-pen-up travel) visits a tile's paths together, so any ten consecutive
-paths mix letters and lines (circles: one in 15); the drift is also
-printed per kind (its first third of paths against its last third).
+filled: besides its outline it is hatched, 20 more paths (hatch lines
+along the ellipse's major axis, each asked the major width at its
+predicted depth; the fill's passes against a round tip's are printed).
+Every tile mixes kinds and the drawing's order (by pen-up travel) visits
+a tile's paths together, so any ten consecutive paths mix letters and
+lines (circles: one in 15), except the fill's run of hatch lines; the
+drift is also printed per kind (its first third of paths against its
+last third).
 
 The world wears 30 % faster than the planning model believes (``world.K_d``
 0.78e-3 against 0.6e-3 1/N) and presses 25 % harder (paper_gamma50.yaml's
@@ -27,9 +30,10 @@ lasts the drawing. Three ways:
 - ``plotter``: no wear model: the OCP with K_d = 0 and the tip at its
   sharpened depth for every path, the force held at the nominal force
   (its tolerance 100x tighter), so psi is set from the widths and the
-  sharp tip's geometry alone. (A pencil held at a fixed psi, as
-  ``nominal_plan`` does, cannot follow a circle at gamma = 50 deg: its
-  wrist would turn at v / r.)
+  sharp tip's geometry alone; the hatch lines, asked a worn tip's major
+  width, are wider than the sharp tip, which draws its widest. (A pencil
+  held at a fixed psi, as ``nominal_plan`` does, cannot follow a circle
+  at gamma = 50 deg: its wrist would turn at v / r.)
 
 Printed per way: the mean absolute width error (um) over the drawing, the
 drift (the last ten paths' mean error over the first ten's), the pen-up
@@ -55,6 +59,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from drawing_drake.cli.draw import fill_summary  # noqa: E402
 from drawing_drake.drawing.correct import CorrectionRules  # noqa: E402
 from drawing_drake.drawing.draw import draw_drawing, plan_path  # noqa: E402
 from drawing_drake.drawing.drawn import drawing_error  # noqa: E402
@@ -85,8 +90,7 @@ TILE = (36.0, 30.0)
 COLUMNS = 5
 CIRCLE_TILES = (2, 6, 13, 17)
 CIRCLE_RADIUS = 10.0  # mm
-#: The filled circle (its fill recorded, not hatched: only its outline is
-#: drawn).
+#: The filled circle: its outline drawn, its inside hatched.
 FILLED_TILE = 13
 
 
@@ -163,6 +167,16 @@ SHARPENED = math.nan  # Set in main: the stated tool.d0.
 KINDS = {"t": "letter", "c": "circle", "h": "line", "v": "line"}
 
 
+def kind(path) -> str:
+    """A planned path's kind: ``KINDS`` by its id, or a hatch line."""
+    return "hatch" if path.hatch else KINDS[path.id[0]]
+
+
+def letter(path) -> str:
+    """One letter per path for the order's line: t, c, h, v or f."""
+    return "f" if path.hatch else path.id[0]
+
+
 def path_errors(drawn) -> np.ndarray:
     return np.array([p.metric["mae_m"] for p in drawn.paths])
 
@@ -171,10 +185,10 @@ def kind_drift(plan, errors) -> dict:
     """Per kind: (mean error of its first third, of its last third) (m),
     its paths in drawing order."""
     drift = {}
-    for kind in sorted(set(KINDS.values())):
-        mine = errors[[KINDS[p.id[0]] == kind for p in plan.paths]]
+    for name in sorted({kind(p) for p in plan.paths}):
+        mine = errors[[kind(p) == name for p in plan.paths]]
         third = max(1, len(mine) // 3)
-        drift[kind] = (np.nanmean(mine[:third]), np.nanmean(mine[-third:]))
+        drift[name] = (np.nanmean(mine[:third]), np.nanmean(mine[-third:]))
     return drift
 
 
@@ -190,8 +204,10 @@ def figure(plan, results, path: Path) -> None:
     for way, errors in results.items():
         ax.plot(order, errors * 1e6, marker=".", label=way)
     for k, p in enumerate(plan.paths, 1):
-        ax.annotate(p.id[0], (k, 0), fontsize=5, ha="center", va="bottom")
-    ax.set_xlabel("path, in drawing order (t letter, c circle, h/v line)")
+        ax.annotate(letter(p), (k, 0), fontsize=5, ha="center", va="bottom")
+    ax.set_xlabel(
+        "path, in drawing order (t letter, c circle, h/v line, f hatch)"
+    )
     ax.set_ylabel("mean abs. width error (um)")
     ax.set_title("scripts/bench_drawing.py: width error per path")
     ax.legend()
@@ -259,18 +275,19 @@ def run(args) -> int:
     svg.write_text(drawing_svg(args.tiles))
     drawing = read_svg(svg)
     plan = plan_drawing(drawing, scenario)
-    fills = sum(p.fill is not None for p in plan.paths)
-    kinds = "".join(p.id[0] for p in plan.paths)
+    kinds = "".join(letter(p) for p in plan.paths)
     print(
         f"{len(plan.paths)} paths ({kinds.count('t')} letters, "
-        f"{kinds.count('c')} circles ({fills} filled: outline drawn, fill "
-        f"recorded, not hatched), {kinds.count('h') + kinds.count('v')} "
-        f"lines), {plan.length * 1e3:.0f} mm pen-down, "
+        f"{kinds.count('c')} circles ({len(plan.fills)} filled), "
+        f"{kinds.count('h') + kinds.count('v')} lines, {kinds.count('f')} "
+        f"hatch lines), {plan.length * 1e3:.0f} mm pen-down, "
         f"{plan.drawing_time:.1f} s; pen-up {plan.pen_up * 1e3:.0f} mm "
         f"(SVG order {plan.pen_up_svg_order * 1e3:.0f} mm); widths "
         f"{', '.join(f'{w:g}' for w in WIDTHS)} mm; nominal force "
         f"{args.force:g} N\norder: {kinds}"
     )
+    for fill in plan.fills:
+        print(fill_summary(fill))
     names = [f"paths/{n}" for n in path_names(plan)]
     rules = CorrectionRules(
         max_step=None if args.max_step is None else args.max_step * 1e-6,

@@ -290,6 +290,7 @@ class _Walk:
     def fill(self, k, region, angle) -> None:
         """Hatch fill ``k``, ``region``, with lines at ``angle`` (rad) from
         the current depth, its lines planned as paths."""
+        self._sharpen()  # When due before its first line.
         before = self.depth
         drawn = self._hatch(region, angle, before, entry=self.previous_end)
         round_tip = self._hatch(
