@@ -102,7 +102,7 @@ def add_parser(commands) -> None:
     add_out(
         draw,
         "output directory (drawing.yaml, paths/, and when drawn sheet.png, "
-        "widths.png, summary.md)",
+        "widths.png, widths.svg, summary.md)",
     )
     draw.set_defaults(func=run)
 
@@ -179,7 +179,7 @@ def drawn_summary(drawing, out) -> str:
             f"tip depth after the last path: estimated "
             f"{last.estimated[1] * 1e3:.4f} mm{world}",
             f"wrote {Path(out) / 'drawing.yaml'}, sheet.png, widths.png, "
-            f"summary.md and {len(drawing.paths)} runs in "
+            f"widths.svg, summary.md and {len(drawing.paths)} runs in "
             f"{Path(out) / 'paths'}",
         ]
     )
