@@ -70,15 +70,27 @@ from drawing_drake.systems.sensors import (
     add_tip_estimator,
     add_wrist_force_sensor,
 )
-from drawing_drake.systems.stroke_visualizer import StrokeVisualizer
+from drawing_drake.systems.stroke_visualizer import (
+    STROKES_PATH,
+    StrokeVisualizer,
+)
 
 
-def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
+def MakeDrawingStation(
+    scenario: Scenario,
+    meshcat=None,
+    *,
+    hardware=False,
+    stroke_path: str = STROKES_PATH,
+):
     """The station Diagram: simulated, or the real robot's interface.
 
     Args:
       scenario: the run's configuration (validated here).
-      meshcat: a ``pydrake.geometry.Meshcat`` to draw in, or None.
+      meshcat: a ``pydrake.geometry.Meshcat`` to draw in, or None (the
+        hardware station draws in none).
+      stroke_path: the Meshcat path the simulated station draws the
+        deposited stroke at (``StrokeVisualizer``'s ``path``).
       hardware: build the hardware-interface diagram even without a
         ``!Ur5eRtdeDriver`` driver (which then fails).
 
@@ -94,7 +106,7 @@ def MakeDrawingStation(scenario: Scenario, meshcat=None, *, hardware=False):
         from drawing_drake.hardware.station import MakeHardwareStation
 
         return MakeHardwareStation(scenario)
-    return MakeSimulatedStation(scenario, meshcat)
+    return MakeSimulatedStation(scenario, meshcat, stroke_path=stroke_path)
 
 
 @dc.dataclass
@@ -108,17 +120,20 @@ class _World:
     deposited_axes: object  # the output port of the deposited ellipse
 
 
-def MakeSimulatedStation(scenario: Scenario, meshcat=None):
+def MakeSimulatedStation(
+    scenario: Scenario, meshcat=None, *, stroke_path: str = STROKES_PATH
+):
     """The simulated station Diagram (``scenario`` already validated): the
     arm under its servo, the world's paper, wear and graphite, and the
-    instruments a lab reads."""
+    instruments a lab reads; in ``meshcat``, when given, the station and
+    the stroke as it is deposited (at ``stroke_path``)."""
     builder = DiagramBuilder()
     plant, scene_graph, ur5e, tcp, X_WP = _add_arm_and_paper(builder, scenario)
     _add_servo(builder, plant, ur5e, scenario)
     world = _add_world(builder, plant, tcp, X_WP, scenario)
     _add_instruments(builder, world, scenario)
     if meshcat is not None:
-        _add_viewer(builder, scene_graph, meshcat, world, scenario)
+        _add_viewer(builder, scene_graph, meshcat, world, scenario, stroke_path)
     diagram = builder.Build()
     diagram.set_name("drawing_station")
     return diagram
@@ -354,7 +369,9 @@ def _add_instruments(builder, world: _World, scenario: Scenario) -> None:
     )
 
 
-def _add_viewer(builder, scene_graph, meshcat, world: _World, scenario):
+def _add_viewer(
+    builder, scene_graph, meshcat, world: _World, scenario, stroke_path: str
+):
     """The station in Meshcat, and the stroke as it is drawn."""
     _look_at_paper(meshcat, world.X_WP, scenario.paper.size)
     params = MeshcatVisualizerParams()
@@ -369,6 +386,7 @@ def _add_viewer(builder, scene_graph, meshcat, world: _World, scenario):
             world.X_WP,
             scenario.visualization.publish_period,
             scenario.simulation.deposition_period,
+            path=stroke_path,
         ),
     )
     builder.Connect(

@@ -45,6 +45,7 @@ from drawing_drake.servo import command_feedforward
 from drawing_drake.station import MakeDrawingStation, start_arm_at
 from drawing_drake.stroke import ReferenceStroke
 from drawing_drake.systems.sensors import zero_wrist_force
+from drawing_drake.systems.stroke_visualizer import STROKES_PATH
 from drawing_drake.world import TipOffset
 
 
@@ -56,6 +57,7 @@ def draw_stroke(
     H_paper_from_image=None,
     lens=None,
     meshcat=None,
+    stroke_path: str = STROKES_PATH,
     iteration: int = 0,
     notes: str = "",
     dry_run: bool = False,
@@ -74,6 +76,8 @@ def draw_stroke(
         the homography, and the lens or None); None calibrates first
         (``calibrate_camera``).
       meshcat: a Meshcat to show the simulated run in, or None.
+      stroke_path: the Meshcat path the deposited stroke is drawn at
+        (a drawing gives each path its own, so the finished ones stay).
       iteration, notes: for ``run.yaml``.
       dry_run: on hardware, check the plan and connect to nothing.
       check_predictions: on hardware, refuse a plan whose restated columns
@@ -119,7 +123,7 @@ def draw_stroke(
             scenario, plan, reference, trajectory, closed_loop
         )
     run_diagram = build_run_diagram(
-        MakeDrawingStation(scenario, meshcat),
+        MakeDrawingStation(scenario, meshcat, stroke_path=stroke_path),
         trajectory,
         reference,
         H,

@@ -11,6 +11,8 @@ from drawing_drake import tool
 from drawing_drake.systems.witness import witness_free
 
 _LIFT = 2e-4  # m above the paper, so the ribbon is not hidden in it.
+#: Where a run's strokes are drawn in Meshcat unless told otherwise.
+STROKES_PATH = "/drawing/strokes"
 
 
 @witness_free
@@ -37,7 +39,8 @@ class StrokeVisualizer(LeafSystem):
       meshcat: the Meshcat to draw in.
       X_WP: the paper frame in W.
       publish_period, sample_period: (s).
-      path: the Meshcat path of the strokes.
+      path: the Meshcat path of the strokes: stroke k (0, 1, ...: each
+        touch-down starts one) is the triangle mesh at ``path/k``.
     """
 
     def __init__(
@@ -46,7 +49,7 @@ class StrokeVisualizer(LeafSystem):
         X_WP,
         publish_period: float,
         sample_period: float,
-        path: str = "/drawing/strokes",
+        path: str = STROKES_PATH,
     ):
         super().__init__()
         self._meshcat = meshcat
