@@ -98,3 +98,19 @@ def dry_run(plan_path, out, *extra) -> int:
         + ["--scenario-text", HARDWARE_MOTION]
         + ["--plan", str(plan_path), "--out", str(out), *extra, "--dry-run"]
     )
+
+
+def lines_svg(path, lines, width_mm=0.9):
+    """An SVG file at ``path`` (200 x 150 mm, y down, 1 unit = 1 mm) of
+    straight ``lines``, each ``(id, x1, y1, x2, y2)`` in mm, stroked
+    ``width_mm`` wide; returns ``path``."""
+    body = "".join(
+        f'<line id="{name}" x1="{x1}" y1="{y1}" x2="{x2}" y2="{y2}" '
+        f'stroke="black" stroke-width="{width_mm}"/>'
+        for name, x1, y1, x2, y2 in lines
+    )
+    path.write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg" width="200mm" '
+        f'height="150mm" viewBox="0 0 200 150">{body}</svg>\n'
+    )
+    return path

@@ -9,6 +9,7 @@ camera (``drawing.draw``), written as one run log per path, the sheet, the
 width errors and ``drawing.yaml`` (``drawing.drawn``; docs/design.md).
 """
 
+import time
 from pathlib import Path
 
 from drawing_drake.cli.options import add_out, add_scenario_options, finite
@@ -72,6 +73,17 @@ def add_parser(commands) -> None:
         "(default %(default)s)",
     )
     draw.add_argument(
+        "--resharpen-error",
+        type=float,
+        default=None,
+        metavar="E",
+        help="also re-sharpen after a path whose width error exceeds E (m, "
+        "as every width here; e.g. 5e-05 for 50 um): the mean absolute "
+        "error, measured less asked, over the samples the camera's "
+        "correction trusts (away from ends, corners and tight curves); "
+        "default never",
+    )
+    draw.add_argument(
         "--hardware",
         action="store_true",
         help="draw on the robot: the scenario must have a !Ur5eRtdeDriver "
@@ -81,6 +93,18 @@ def add_parser(commands) -> None:
         "--dry-run",
         action="store_true",
         help="write the plan of the drawing only (drawing.yaml, paths/*.csv)",
+    )
+    draw.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="show the drawing forming in Meshcat (prints the URL; runs in "
+        "real time): every finished path stays on the sheet while the arm "
+        "draws the next; simulation only",
+    )
+    draw.add_argument(
+        "--hold",
+        action="store_true",
+        help="with --meshcat, keep serving after the drawing until Ctrl-C",
     )
     add_out(
         draw,
@@ -92,13 +116,18 @@ def add_parser(commands) -> None:
 
 def run(args) -> int:
     from drawing_drake.drawing import drawn, result
-    from drawing_drake.drawing.draw import check_every
+    from drawing_drake.drawing.draw import (
+        check_every,
+        check_resharpen_error,
+    )
     from drawing_drake.drawing.plan import plan_drawing
     from drawing_drake.drawing.svg import read_svg
     from drawing_drake.scenario import LoadScenario, Ur5eRtdeDriver
 
     check_every(args.correct_every, "--correct-every", "correct the depth")
     check_every(args.resharpen_every, "--resharpen-every", "re-sharpen")
+    check_resharpen_error(args.resharpen_error)
+    check_meshcat(args)
     kind = result.KIND if args.dry_run else drawn.KIND
     inputs = [args.drawing, args.scenario]
     with Outputs(inputs=inputs, overwrite=args.overwrite) as outputs:
@@ -114,6 +143,12 @@ def run(args) -> int:
                 "needs a !Ur5eRtdeDriver scenario (e.g. "
                 "models/scenarios/ur5e_hardware.yaml)."
             )
+        if args.meshcat and hardware:
+            raise InputError(
+                "--meshcat shows the simulated station; this scenario's "
+                "!Ur5eRtdeDriver driver draws on the robot, which Meshcat "
+                "does not show."
+            )
         drawing = read_svg(args.drawing)
         plan = plan_drawing(
             drawing,
@@ -128,6 +163,12 @@ def run(args) -> int:
         if args.dry_run:
             result.write_drawing_plan(plan, staged, name)
         else:
+            meshcat = None
+            if args.meshcat:
+                from pydrake.geometry import Meshcat
+
+                meshcat = Meshcat()
+                print(f"Meshcat: {meshcat.web_url()}", flush=True)
             done = drawn.write_drawing(
                 plan,
                 scenario,
@@ -135,11 +176,31 @@ def run(args) -> int:
                 scenario_name=name,
                 correct_every=args.correct_every,
                 resharpen_every=args.resharpen_every,
+                resharpen_error=args.resharpen_error,
+                meshcat=meshcat,
             )
     print(summary(plan, args.out, drawn=not args.dry_run))
     if not args.dry_run:
         print(drawn_summary(done, args.out))
+    if args.hold:
+        print("serving Meshcat until Ctrl-C", flush=True)
+        try:
+            while True:
+                time.sleep(0.5)
+        except KeyboardInterrupt:
+            pass
     return 0
+
+
+def check_meshcat(args) -> None:
+    """``--meshcat`` and ``--hold`` where they can act, or InputError."""
+    if args.hold and not args.meshcat:
+        raise InputError("--hold keeps Meshcat serving; it needs --meshcat.")
+    if args.meshcat and args.dry_run:
+        raise InputError(
+            "--meshcat shows the drawing as it is drawn; --dry-run draws "
+            "nothing."
+        )
 
 
 def drawn_summary(drawing, out) -> str:

@@ -20,6 +20,9 @@ planned depth at the path's end. Left out (``trusted_samples``):
 Fewer than ``MIN_SAMPLES`` trusted samples with a width, or widths found
 at fewer than half of them, correct nothing.
 
+``trusted_width_error`` is a path's mean absolute width error over the
+same samples, under the same rule: what ``draw --resharpen-error`` reads.
+
 Two rules act on the corrected estimate (``CorrectionRules``):
 
 - ``max_step``: a correction moves the estimate by at most this (m), so
@@ -172,6 +175,26 @@ def depth_from_widths(widths, plan, reference, scenario) -> Correction | None:
     seen = widths[keep] / per_depth[keep]
     offset = float(np.median(seen - np.asarray(plan.d, dtype=float)[keep]))
     return Correction(offset=offset, samples=count, applied=offset)
+
+
+def trusted_width_error(widths, reference) -> float | None:
+    """The mean absolute width error (m), measured less asked, over the
+    samples ``trusted_samples`` keeps that have a width; None under the
+    correction's own rule (fewer than ``MIN_SAMPLES`` of them, or widths
+    at fewer than half the trusted samples).
+
+    Args:
+      widths: measured width (m) per reference sample, NaN where not found.
+      reference: the path's reference stroke (its asked widths, m).
+    """
+    widths = np.asarray(widths, dtype=float)
+    inside = trusted_samples(reference)
+    keep = inside & np.isfinite(widths)
+    count = int(keep.sum())
+    if count < MIN_SAMPLES or count < 0.5 * int(inside.sum()):
+        return None
+    error = widths[keep] - np.asarray(reference.width, dtype=float)[keep]
+    return float(np.mean(np.abs(error)))
 
 
 def limited(correction: Correction, max_step: float | None) -> Correction:

@@ -17,15 +17,23 @@ The offset holds what the wear model got wrong so far, and also what the
 width law gets wrong at this tip: the next path is planned to the widths
 the camera would read.
 
-Re-sharpening (``resharpen_every``): before path k + 1, when k is a
-multiple, the estimate returns to the stated ``tool.d0`` and the simulated
-world's pencil to its sharpened depth (``tool.d0`` plus any
+Re-sharpening: before path k + 1 when k is a multiple of
+``resharpen_every``, or when path k's width error over the samples the
+correction trusts (``correct.trusted_width_error``, m) exceeds
+``resharpen_error``. The estimate returns to the stated ``tool.d0`` and
+the simulated world's pencil to its sharpened depth (``tool.d0`` plus any
 ``tip_offset``); on a robot, the operator sharpens the pencil.
+
+With a ``meshcat``, each path's deposited stroke is drawn at its own
+Meshcat path (``meshcat_path``: ``/drawing/paths/NNN_<id>``, as its run
+directory), so the finished paths stay on the sheet while the next is
+drawn, with the arm, as ``simulate --meshcat`` shows one stroke.
 """
 
 import copy
 import dataclasses as dc
 import logging
+import math
 import time
 
 import numpy as np
@@ -36,6 +44,7 @@ from drawing_drake.drawing.correct import (
     WearFit,
     depth_from_widths,
     limited,
+    trusted_width_error,
 )
 from drawing_drake.drawing.plan import DrawingPlan, PlannedPath
 from drawing_drake.errors import InputError
@@ -54,6 +63,15 @@ from drawing_drake.scenario import Scenario, Ur5eRtdeDriver
 
 _log = logging.getLogger(__name__)
 
+#: The Meshcat path under which a drawing's paths are drawn.
+MESHCAT_DRAWING = "/drawing"
+#: The largest ``resharpen_error`` (m): the widest width a reference may
+#: ask (20 mm); more is a width in the wrong unit.
+MAX_RESHARPEN_ERROR = 0.02
+#: Why a path was re-sharpened before: ``resharpen_every`` came round, or
+#: the path before it exceeded ``resharpen_error``.
+EVERY, WIDTH_ERROR = "every", "width_error"
+
 
 @dc.dataclass
 class DrawnPath:
@@ -64,6 +82,8 @@ class DrawnPath:
       path: the planned path.
       run_dir: its run log, relative to the drawing's directory.
       resharpened: the pencil was re-sharpened just before it.
+      resharpened_because: why (``EVERY``, ``WIDTH_ERROR`` or both; empty
+        when not re-sharpened).
       predicted: [before, after] tip depth (m): the estimate the planner
         started from, and the plan's prediction at the path's end.
       estimated: [before, after] (m): after = the prediction, corrected by
@@ -75,6 +95,9 @@ class DrawnPath:
         model's, or the re-fitted one).
       metric: the width error (``raster.error_metric``) against the
         reference.
+      trusted_error: the mean absolute width error (m) over the samples
+        the correction trusts (``correct.trusted_width_error``), which
+        ``resharpen_error`` is compared with; None when too few widths.
       widths: the measured widths (m) per reference sample, NaN where
         not found.
       planning_time, wall_time, simulated_time, draw_wall_time: s: the
@@ -101,6 +124,8 @@ class DrawnPath:
     draw_wall_time: float
     unreachable: list[str]
     stopped: str = ""
+    resharpened_because: tuple[str, ...] = ()
+    trusted_error: float | None = None
 
 
 @dc.dataclass
@@ -110,7 +135,8 @@ class Drawing:
     Attributes:
       sheet: the darkest-pixel composite of the runs' photographs (uint8
         rows x cols x 3, as ``canvas.png``), None before the first run.
-      correct_every, resharpen_every, rules: as ``draw_drawing``'s.
+      correct_every, resharpen_every, resharpen_error, rules: as
+        ``draw_drawing``'s.
       source: ``sim`` or ``hardware``.
     """
 
@@ -121,6 +147,7 @@ class Drawing:
     resharpen_every: int
     source: str
     rules: CorrectionRules = CorrectionRules()
+    resharpen_error: float | None = None
 
 
 def check_every(value, option: str, what: str) -> int:
@@ -133,6 +160,55 @@ def check_every(value, option: str, what: str) -> int:
     return value
 
 
+def check_resharpen_error(value, option: str = "--resharpen-error"):
+    """``value`` (m) as a width-error threshold, None as none, or
+    InputError naming ``option``: a number in (0, ``MAX_RESHARPEN_ERROR``]."""
+    if value is None:
+        return None
+    valid = (
+        isinstance(value, int | float)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and 0 < value <= MAX_RESHARPEN_ERROR
+    )
+    if not valid:
+        raise InputError(
+            f"{option} {value!r}: must be a width error in metres in (0, "
+            f"{MAX_RESHARPEN_ERROR:g}] (a path's mean absolute width error "
+            "over the samples the camera's correction trusts; e.g. 5e-05 "
+            "for 50 um); leave it out never to re-sharpen on the error."
+        )
+    return float(value)
+
+
+def meshcat_path(run_dir: str) -> str:
+    """The Meshcat path a path's deposited stroke is drawn at: its run
+    directory (``paths/NNN_<id>``) under ``MESHCAT_DRAWING``."""
+    return f"{MESHCAT_DRAWING}/{run_dir.strip('/')}"
+
+
+def resharpen_reasons(
+    order: int,
+    resharpen_every: int,
+    resharpen_error: float | None,
+    previous: DrawnPath | None,
+) -> tuple[str, ...]:
+    """Why the pencil is re-sharpened before path ``order`` (1, 2, ...),
+    ``previous`` the path drawn before it: ``EVERY`` when ``order - 1`` is
+    a multiple of ``resharpen_every``, ``WIDTH_ERROR`` when the previous
+    path's ``trusted_error`` exceeds ``resharpen_error`` (m)."""
+    if order <= 1 or previous is None:
+        return ()
+    reasons = []
+    if resharpen_every and (order - 1) % resharpen_every == 0:
+        reasons.append(EVERY)
+    error = previous.trusted_error
+    if resharpen_error is not None and error is not None:
+        if error > resharpen_error:
+            reasons.append(WIDTH_ERROR)
+    return tuple(reasons)
+
+
 def draw_drawing(
     plan: DrawingPlan,
     scenario: Scenario,
@@ -141,9 +217,11 @@ def draw_drawing(
     *,
     correct_every: int = 1,
     resharpen_every: int = 0,
+    resharpen_error: float | None = None,
     progress=None,
     planner=None,
     rules: CorrectionRules | None = None,
+    meshcat=None,
 ) -> Drawing:
     """Draw ``plan``'s paths in order; see the module's docstring.
 
@@ -154,6 +232,9 @@ def draw_drawing(
       correct_every: correct the estimate after every this-many paths (0:
         open loop).
       resharpen_every: re-sharpen after every this-many paths (0: never).
+      resharpen_error: re-sharpen after a path whose mean absolute width
+        error over the samples the correction trusts exceeds this (m);
+        None: never.
       progress: called with the ``Drawing`` after each path, or None.
       rules: how the corrections act (``correct.CorrectionRules``; None:
         its defaults).
@@ -161,13 +242,17 @@ def draw_drawing(
         plans a path for ``scenario`` (its ``tool.d0`` the estimated
         depth); None is the OCP (``plan_stroke``; a reference it cannot
         reach is planned as the closest stroke, with a warning).
+      meshcat: a Meshcat to show the drawing forming in (simulation), or
+        None.
 
     Raises:
-      InputError: a bad ``correct_every`` or ``resharpen_every``.
+      InputError: a bad ``correct_every``, ``resharpen_every`` or
+        ``resharpen_error``.
       RunStopped: the robot stopped a run (its log is written first).
     """
     check_every(correct_every, "--correct-every", "correct the tip's depth")
     check_every(resharpen_every, "--resharpen-every", "re-sharpen")
+    resharpen_error = check_resharpen_error(resharpen_error)
     hardware = isinstance(scenario.driver, Ur5eRtdeDriver)
     H, lens = calibrate_camera(scenario)
     sharpened = world_sharpened_depth(scenario)
@@ -179,16 +264,23 @@ def draw_drawing(
         resharpen_every=resharpen_every,
         source="hardware" if hardware else "sim",
         rules=rules or CorrectionRules(),
+        resharpen_error=resharpen_error,
     )
     rules = drawing.rules
     fit = WearFit(K_d=float(scenario.planning_model.K_d))
     estimate = float(scenario.tool.d0)
     carried = None
     for k, (path, name) in enumerate(zip(plan.paths, run_dirs, strict=True), 1):
-        resharpen = k > 1 and resharpen_every and (k - 1) % resharpen_every == 0
-        if resharpen:
+        previous = drawing.paths[-1] if drawing.paths else None
+        reasons = resharpen_reasons(
+            k, resharpen_every, resharpen_error, previous
+        )
+        if reasons:
             _log.warning(
-                "re-sharpen the pencil before path %d (%s)", k, path.label
+                "re-sharpen the pencil before path %d (%s): %s",
+                k,
+                path.label,
+                _why(reasons, previous, resharpen_every, resharpen_error),
             )
             estimate, carried = float(scenario.tool.d0), None
             fit.sharpened()
@@ -220,6 +312,8 @@ def draw_drawing(
                 path.reference,
                 H_paper_from_image=H,
                 lens=lens,
+                meshcat=meshcat,
+                stroke_path=meshcat_path(name),
                 iteration=k,
                 notes=f"{notes}: {path.label}",
             )
@@ -250,7 +344,8 @@ def draw_drawing(
                 order=k,
                 path=path,
                 run_dir=name,
-                resharpened=bool(resharpen),
+                resharpened=bool(reasons),
+                resharpened_because=reasons,
                 predicted=(estimate, float(planned.d[-1])),
                 estimated=(estimate, after),
                 world=world,
@@ -263,6 +358,7 @@ def draw_drawing(
                 simulated_time=run.simulated_time,
                 draw_wall_time=run.draw_wall_time,
                 unreachable=unreachable,
+                trusted_error=trusted_width_error(widths, path.reference),
             )
         )
         canvas = np.asarray(run.log.canvas)
@@ -275,6 +371,19 @@ def draw_drawing(
         if progress is not None:
             progress(drawing)
     return drawing
+
+
+def _why(reasons, previous, every: int, error: float | None) -> str:
+    """The re-sharpening's reasons in words."""
+    words = []
+    if EVERY in reasons:
+        words.append(f"every {every} paths")
+    if WIDTH_ERROR in reasons:
+        words.append(
+            f"path {previous.order}'s width error "
+            f"{previous.trusted_error * 1e6:.1f} um > {error * 1e6:.1f} um"
+        )
+    return "; ".join(words)
 
 
 def plan_path(reference, scenario):

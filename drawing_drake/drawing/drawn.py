@@ -40,11 +40,13 @@ def write_drawing(
     scenario_name: str | None = None,
     correct_every: int = 1,
     resharpen_every: int = 0,
+    resharpen_error: float | None = None,
+    meshcat=None,
 ) -> Drawing:
-    """Draw ``plan`` (``draw.draw_drawing``) into ``directory``, which
-    appears whole, or, when a run fails or the robot stops one, as
-    ``<directory>.incomplete`` holding the finished paths' runs, the
-    stopped run's log and ``drawing.yaml`` as far as it got."""
+    """Draw ``plan`` (``draw.draw_drawing``, with these options) into
+    ``directory``, which appears whole, or, when a run fails or the robot
+    stops one, as ``<directory>.incomplete`` holding the finished paths'
+    runs, the stopped run's log and ``drawing.yaml`` as far as it got."""
     names = [f"{PATHS}/{name}" for name in path_names(plan)]
     with AtomicDirectory(directory, KIND, keep_incomplete=True) as staging:
         (staging / PATHS).mkdir()
@@ -59,7 +61,9 @@ def write_drawing(
             names,
             correct_every=correct_every,
             resharpen_every=resharpen_every,
+            resharpen_error=resharpen_error,
             progress=progress,
+            meshcat=meshcat,
         )
         ok, png = cv2.imencode(".png", drawing.sheet)
         if not ok:
@@ -100,6 +104,7 @@ def drawing_document(
         "source": drawing.source,
         "correct_every": drawing.correct_every,
         "resharpen_every": drawing.resharpen_every,
+        "resharpen_error": drawing.resharpen_error,
         "max_step": drawing.rules.max_step,
         "refit_wear": drawing.rules.refit_wear,
         "paths": len(drawing.paths),
@@ -118,6 +123,7 @@ def _drawn_entry(drawn: DrawnPath) -> dict:
     metric = drawn.metric
     return {
         "resharpened": drawn.resharpened,
+        "resharpened_because": list(drawn.resharpened_because),
         "tip_depth": {
             "predicted": [float(v) for v in drawn.predicted],
             "estimated": [float(v) for v in drawn.estimated],
@@ -134,6 +140,7 @@ def _drawn_entry(drawn: DrawnPath) -> dict:
         },
         "wear_rate": float(drawn.wear_rate),
         "width_error": _none(metric["mae_m"]),
+        "width_error_trusted": _none(drawn.trusted_error),
         "widths_found": [metric["samples_measured"], metric["samples"]],
         "planning_time": float(drawn.planning_time),
         "wall_time": float(drawn.wall_time),
@@ -176,6 +183,7 @@ def summary_text(drawing: Drawing) -> str:
         f"Width error over the drawing (mean absolute, every measured "
         f"sample): **{_um(error)} um**.",
         "",
+        *_resharpening(drawing),
         "| path | id | length (mm) | width asked (um) | width error (um) | "
         "found | d before (mm) | d after: predicted / estimated / world "
         "(mm) |",
@@ -187,7 +195,11 @@ def summary_text(drawing: Drawing) -> str:
         if reference.width.max() > reference.width.min():
             asked += f"-{reference.width.max() * 1e6:.0f}"
         world = "-" if p.world is None else f"{p.world[1] * 1e3:.4f}"
-        sharpened = " (re-sharpened)" if p.resharpened else ""
+        sharpened = (
+            f" (re-sharpened: {', '.join(p.resharpened_because)})"
+            if p.resharpened
+            else ""
+        )
         lines.append(
             f"| {p.order} | {p.path.id}{sharpened} | "
             f"{reference.length() * 1e3:.1f} | {asked} | "
@@ -197,6 +209,28 @@ def summary_text(drawing: Drawing) -> str:
             f"{world} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def _resharpening(drawing: Drawing) -> list[str]:
+    """The summary's sentence on re-sharpening, and a blank line; none
+    when the drawing was never to be re-sharpened."""
+    rules = []
+    if drawing.resharpen_every:
+        rules.append(f"every {drawing.resharpen_every} path(s)")
+    if drawing.resharpen_error is not None:
+        rules.append(
+            "after a path whose width error over the samples the "
+            f"correction trusts exceeded {drawing.resharpen_error * 1e6:.1f}"
+            " um"
+        )
+    if not rules:
+        return []
+    before = [p.order for p in drawing.paths if p.resharpened]
+    done = ", ".join(str(k) for k in before) if before else "none"
+    return [
+        f"Re-sharpened {' or '.join(rules)}: before paths {done}.",
+        "",
+    ]
 
 
 def _um(value: float) -> str:
