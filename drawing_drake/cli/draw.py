@@ -78,7 +78,8 @@ def add_parser(commands) -> None:
         default=None,
         metavar="E",
         help="also re-sharpen after a path whose width error exceeds E (m, "
-        "as every width here; e.g. 5e-05 for 50 um): the mean absolute "
+        "as every width here, in (0, 0.02]; e.g. 5e-05 for 50 um): the "
+        "mean absolute "
         "error, measured less asked, over the samples the camera's "
         "correction trusts (away from ends, corners and tight curves); "
         "default never",
