@@ -72,6 +72,7 @@ def test_a_two_path_drawing_on_the_emulated_robot(tmp_path, capsys):
     assert document["drawn"]["paths"] == 2
     assert sorted(p.name for p in out.iterdir()) == sorted(
         [MANIFEST, "drawing.yaml", "paths", "sheet.png", "widths.png"]
+        + ["widths.svg"]
         + ["summary.md"]
     )
     assert sorted(p.name for p in (out / "paths").iterdir()) == [
