@@ -223,6 +223,28 @@ def test_a_force_past_the_limit_stops_the_run_and_keeps_the_log(
     assert len(run.log.measured["t"]) < len(plan)
 
 
+def test_an_arm_away_from_the_runs_start_is_refused_before_anything_is_sent(
+    blank_sheet,
+):
+    # The emulated arm rests at the scenario's initial position; the run is
+    # planned from one 0.1 rad away on the shoulder.
+    camera, H = blank_sheet
+    scenario = _scenario(camera)
+    start = list(scenario.robot.initial_position)
+    start[0] += 0.1
+    scenario.robot.initial_position = start
+    plan, reference = _plan(scenario)
+    with EmulatorProcess(HARDWARE_MOTION):
+        with pytest.raises(
+            InputError,
+            match=r"shoulder_pan_joint -0.1000 rad from the run's start.*"
+            r"nothing was sent",
+        ):
+            run_on_hardware(scenario, plan, reference, H)
+        # The program was never sent: the controller runs none.
+        assert _dashboard("running") == "Program running: false"
+
+
 def test_a_killed_controller_stops_the_run_cleanly(blank_sheet):
     camera, H = blank_sheet
     scenario = _scenario(camera)

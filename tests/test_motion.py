@@ -1,6 +1,7 @@
 """From a plan to the UR5e's joints: the wrist's start angle leaves room
 for the stroke's whole heading range."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -10,11 +11,13 @@ from drawing_drake.errors import InputError
 from drawing_drake.planning import ur5e_kinematics as kinematics
 from drawing_drake.planning.motion import (
     arm_layout,
+    joints_along,
     plan_to_joint_trajectory,
     turns_to_fit,
 )
 from drawing_drake.planning.plan import plan_from_states
-from drawing_drake.scenario import Scenario
+from drawing_drake.scenario import LoadScenario, Scenario
+from tests.helpers import HARDWARE
 
 
 def test_turns_to_fit_moves_a_joint_a_whole_turn_only_when_it_must():
@@ -53,3 +56,39 @@ def test_a_heading_range_no_turn_fits_is_refused_naming_the_sample():
     plan = _circle_plan(turns=2.5, count=2000)
     with pytest.raises(InputError, match=r"plan sample \d+.*wrist_3_joint"):
         plan_to_joint_trajectory(plan, arm_layout(Scenario()))
+
+
+def test_a_robots_run_returns_to_its_start_clear_of_the_paper():
+    # A real arm stays where a run leaves it: the next run starts from
+    # robot.initial_position, so this one ends there. A simulated station
+    # starts every run afresh.
+    simulated = plan_to_joint_trajectory(_circle_plan(), arm_layout(Scenario()))
+    assert simulated.return_start == len(simulated.q)
+    scenario = LoadScenario(filename=HARDWARE)
+    layout = arm_layout(scenario)
+    assert layout.return_to_start
+    plan = _circle_plan()
+    trajectory = plan_to_joint_trajectory(plan, layout)
+    assert trajectory.return_start < len(trajectory.q)
+    assert trajectory.q[0] == pytest.approx(layout.initial_position)
+    assert trajectory.q[-1] == pytest.approx(layout.initial_position)
+    X_PB = layout.X_BP.inverse().GetAsMatrix4()
+    X_tool0_T = layout.X_tool0_T.GetAsMatrix4()
+    heights = [
+        (X_PB @ kinematics.forward_kinematics(q) @ X_tool0_T)[2, 3]
+        for q in trajectory.q[trajectory.return_start :]
+    ]
+    hover = scenario.motion.hover_height
+    # From the lift-off's end, the hover over the plan's last sample, up.
+    assert min(heights) == pytest.approx(plan.z[-1] + hover, abs=1e-6)
+    assert heights[-1] > 5 * hover
+
+
+def test_an_approach_that_would_graze_the_paper_is_refused():
+    # The arm starting 2 mm over the sheet: the approach's first samples
+    # pass the tip under half the hover height.
+    layout = arm_layout(Scenario())
+    low = joints_along(layout, [[0.10, 0.075, 0.002]], [0.3], ["low"])[0]
+    layout = dataclasses.replace(layout, initial_position=low)
+    with pytest.raises(InputError, match=r"the approach passes the tip 2.0 mm"):
+        plan_to_joint_trajectory(_circle_plan(), layout)

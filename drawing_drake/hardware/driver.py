@@ -26,6 +26,10 @@ from drawing_drake.hardware.safety import ForceMonitor, SafetyStop
 from drawing_drake.planning import ur5e_kinematics as kinematics
 from drawing_drake.systems.witness import witness_free
 
+#: How far (rad, any joint) the arm may be from a run's first command when
+#: it connects: the servo loop would send the difference as one step.
+START_TOLERANCE = 0.01
+
 
 class RtdeSession:
     """The connections to the controller at ``driver.robot_ip``."""
@@ -40,8 +44,13 @@ class RtdeSession:
         self.writer = None
         self.started = False
 
-    def connect(self) -> None:
-        """Connect, send the servo loop with the payload, hold still."""
+    def connect(self, start=None) -> None:
+        """Connect, send the servo loop with the payload, hold still.
+
+        Args:
+          start: the run's first joint command (rad); the arm must be
+            within ``START_TOLERANCE`` of it, or nothing is sent.
+        """
         import rtde_receive
 
         from drawing_drake.hardware.rtde_client import (
@@ -61,6 +70,8 @@ class RtdeSession:
                 "remote control?"
             ) from None
         q = self.receiver.getActualQ()
+        if start is not None:
+            _check_at_start(q, start)
         if self.driver.command_interface == "ur_rtde":
             self.writer = UrRtdeServoWriter(self.driver, self.tcp)
             self.writer.set(servo.HOLD, q)
@@ -119,6 +130,22 @@ class RtdeSession:
 
     def __exit__(self, *exc):
         self.stop()
+
+
+def _check_at_start(q, start) -> None:
+    offset = np.asarray(q, float) - np.asarray(start, float)
+    j = int(np.argmax(np.abs(offset)))
+    if abs(offset[j]) > START_TOLERANCE:
+        where = ", ".join(f"{v:.4f}" for v in q)
+        wanted = ", ".join(f"{v:.4f}" for v in start)
+        raise InputError(
+            f"the arm is at q = [{where}] rad, {kinematics.JOINT_NAMES[j]} "
+            f"{offset[j]:+.4f} rad from the run's start [{wanted}] (at most "
+            f"{START_TOLERANCE} rad); the servo loop would send that in one "
+            "step, so nothing was sent. Move the arm to "
+            "robot.initial_position (the pendant's Move screen), or set "
+            "robot.initial_position to where it is."
+        )
 
 
 @witness_free

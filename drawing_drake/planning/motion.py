@@ -39,6 +39,8 @@ class JointTrajectory:
       touch_down_start: index of the touch-down's first sample, at the
         hover above the plan's first sample; the arm is above the paper
         until it (0 when unknown).
+      return_start: index of the return to the start's first sample, the
+        first after the lift-off; ``len(q)`` when the run does not return.
     """
 
     t: np.ndarray
@@ -46,6 +48,11 @@ class JointTrajectory:
     draw_start: int
     draw_count: int
     touch_down_start: int = 0
+    return_start: int | None = None
+
+    def __post_init__(self):
+        if self.return_start is None:
+            object.__setattr__(self, "return_start", len(self.q))
 
     @property
     def dt(self) -> float:
@@ -74,6 +81,9 @@ class ArmLayout:
       motion: the approach around the plan: ``approach_time``,
         ``touch_down_time``, ``lift_off_time`` (s) and ``hover_height``
         (m), as a scenario's ``motion`` holds them.
+      return_to_start: end the run back at ``initial_position`` (a real
+        arm, which the next run finds where this one left it; a simulated
+        station starts every run afresh).
     """
 
     X_BP: RigidTransform
@@ -81,11 +91,14 @@ class ArmLayout:
     gamma: float
     initial_position: np.ndarray
     motion: object
+    return_to_start: bool = False
 
 
 def arm_layout(scenario) -> ArmLayout:
     """A scenario's ``ArmLayout``: its robot, paper, holder, tool and
-    motion."""
+    motion; a ``!Ur5eRtdeDriver`` scenario's run returns to its start."""
+    from drawing_drake.scenario import Ur5eRtdeDriver
+
     X_WB = scenario.robot.X_WB.GetDeterministicValue()
     X_WP = scenario.paper.X_WP.GetDeterministicValue()
     holder = scenario.holder
@@ -99,6 +112,7 @@ def arm_layout(scenario) -> ArmLayout:
             scenario.robot.initial_position, dtype=float
         ),
         motion=scenario.motion,
+        return_to_start=isinstance(scenario.driver, Ur5eRtdeDriver),
     )
 
 
@@ -182,10 +196,14 @@ def _labels(what, points, times):
     ]
 
 
+def quintic_blend(s):
+    """The rest-to-rest quintic from 0 to 1 over s in [0, 1]."""
+    return 10 * s**3 - 15 * s**4 + 6 * s**5
+
+
 def _smooth_joint_move(q0, q1, count: int) -> np.ndarray:
     """``count`` samples from q0 to q1 on a quintic (rest to rest) profile."""
-    s = np.linspace(0.0, 1.0, count)
-    blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+    blend = quintic_blend(np.linspace(0.0, 1.0, count))
     return q0[None, :] + blend[:, None] * (q1 - q0)[None, :]
 
 
@@ -250,23 +268,51 @@ def plan_to_joint_trajectory(plan: Plan, layout: ArmLayout) -> JointTrajectory:
         for q_k, label in zip(q_part, part_labels, strict=True):
             kinematics.check_joint_limits(q_k, label)
 
-    # A quintic move peaks at 1.875 times its mean speed: stretch the
-    # approach until that stays within the limit.
-    limit = 0.95 * SPEED_MARGIN * kinematics.VELOCITY_LIMIT
-    needed = 1.875 * float(np.max(np.abs(q_hover - q_start))) / limit
-    approach = max(approach, int(math.ceil(needed / dt)))
-    q_approach = _smooth_joint_move(q_start, q_hover, approach + 1)[:-1]
-
-    q = np.vstack([q_approach, q_down, q_draw, q_up])
+    q_approach = _joint_move(q_start, q_hover, approach, dt)[:-1]
+    _check_clear_of_paper(q_approach, layout, "the approach")
+    parts = [q_approach, q_down, q_draw, q_up]
+    if layout.return_to_start:
+        q_back = _joint_move(q_up[-1], q_start, approach, dt)[1:]
+        _check_clear_of_paper(q_back, layout, "the return to the start")
+        parts.append(q_back)
+    q = np.vstack(parts)
     trajectory = JointTrajectory(
         t=np.arange(len(q)) * dt,
         q=q,
-        draw_start=approach + down,
+        draw_start=len(q_approach) + down,
         draw_count=len(plan),
-        touch_down_start=approach,
+        touch_down_start=len(q_approach),
+        return_start=len(q_approach) + down + len(plan) + up,
     )
     _check_speed(trajectory, plan)
     return trajectory
+
+
+def _joint_move(q0, q1, steps: int, dt: float) -> np.ndarray:
+    """A quintic joint move from q0 to q1 over at least ``steps`` periods,
+    with both ends: stretched until its peak speed (1.875 times its mean)
+    stays within the limit."""
+    limit = 0.95 * SPEED_MARGIN * kinematics.VELOCITY_LIMIT
+    needed = 1.875 * float(np.max(np.abs(q1 - q0))) / limit
+    steps = max(steps, int(math.ceil(needed / dt)))
+    return _smooth_joint_move(q0, q1, steps + 1)
+
+
+def _check_clear_of_paper(q, layout: ArmLayout, what: str) -> None:
+    """Raise unless the tip stays at least half the hover height over the
+    paper's plane along the joint move ``q`` (N, 6)."""
+    X_PB = layout.X_BP.inverse().GetAsMatrix4()
+    X_tool0_T = layout.X_tool0_T.GetAsMatrix4()
+    clearance = 0.5 * layout.motion.hover_height
+    for k, q_k in enumerate(q):
+        z = (X_PB @ kinematics.forward_kinematics(q_k) @ X_tool0_T)[2, 3]
+        if z < clearance:
+            raise InputError(
+                f"{what} passes the tip {z * 1e3:.1f} mm over the paper "
+                f"(sample {k} of {len(q)}), under half of "
+                f"motion.hover_height ({clearance * 1e3:.1f} mm); move "
+                "robot.initial_position higher over the sheet."
+            )
 
 
 def _check_speed(trajectory: JointTrajectory, plan: Plan) -> None:

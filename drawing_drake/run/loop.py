@@ -330,7 +330,7 @@ def _advance(
     stopped = ""
     with _ctrl_c_flag() as interrupted:
         try:
-            session.connect()
+            session.connect(start=trajectory.q[0])
             simulator.Initialize()
             advance()
         except SafetyStop as stop:

@@ -24,7 +24,11 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from drawing_drake import frames
 from drawing_drake.errors import InputError
 from drawing_drake.planning import ur5e_kinematics as kinematics
-from drawing_drake.planning.motion import IK_TOLERANCE, SPEED_MARGIN
+from drawing_drake.planning.motion import (
+    IK_TOLERANCE,
+    SPEED_MARGIN,
+    quintic_blend,
+)
 from drawing_drake.planning.ocp import plan_stroke
 from drawing_drake.planning.ocp_problem import PlanningError
 from drawing_drake.planning.plan import Plan, plan_from_states
@@ -265,6 +269,7 @@ class StrokeReplanner(LeafSystem):
         self._feedforward = float(feedforward)
         self._dt = trajectory.dt
         self._start = trajectory.draw_start
+        self._return_start = trajectory.return_start
         self._origin = (float(plan.x[0]), float(plan.y[0]))
         held_heading = _headings(plan, layout.gamma)
         # The open-loop plan, which the sent plan departs from gradually.
@@ -516,6 +521,14 @@ class StrokeReplanner(LeafSystem):
         n = len(self._reference)
         i = j - self._start
         layout = self._layout
+        back = self._return_start
+        if j >= back:
+            # The return to the start, from where the lift-off ended.
+            blend = quintic_blend((j - back + 1) / (len(held.q) - back))
+            joints = held.q.copy()
+            lifted = held.q[back - 1]
+            joints[j] = lifted + blend * (layout.initial_position - lifted)
+            return dc.replace(held, q=joints, dirty_from=j + 1)
         if i < n:
             ref = self._reference
             p = np.array([ref.x[i], ref.y[i], held.z[i]])
@@ -523,7 +536,7 @@ class StrokeReplanner(LeafSystem):
             label = f"closed-loop plan sample {i} (t = {ref.t[i]:.3f} s)"
         else:
             # The lift-off: straight up from where the stroke ended.
-            up = len(held.q) - self._start - n
+            up = self._return_start - self._start - n
             rise = (i - n + 1) / up * layout.motion.hover_height
             last = n - 1
             p = np.array(
