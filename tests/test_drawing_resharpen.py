@@ -3,6 +3,7 @@ the camera's correction trusts exceeds E re-sharpens the pencil before the
 next path, and ``drawing.yaml`` records it."""
 
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -13,7 +14,9 @@ from drawing_drake.drawing.correct import trusted_samples, trusted_width_error
 from drawing_drake.drawing.draw import (
     EVERY,
     WIDTH_ERROR,
+    ResharpenStop,
     check_resharpen_error,
+    operator_resharpens,
     resharpen_reasons,
 )
 from drawing_drake.errors import InputError
@@ -137,3 +140,19 @@ def test_a_path_over_the_threshold_re_sharpens_before_the_next(tmp_path):
     summary = (out / "summary.md").read_text()
     assert "c (re-sharpened: width_error)" in summary
     assert "before paths 3." in summary
+
+
+def test_on_a_robot_the_operator_confirms_the_resharpening(monkeypatch):
+    # A terminal: the prompt names the path and why, and Enter goes on.
+    prompts = []
+    monkeypatch.setattr(sys.stdin, "isatty", lambda: True, raising=False)
+    monkeypatch.setattr("builtins.input", prompts.append)
+    operator_resharpens(3, "path c", "every 2 path(s)")
+    assert len(prompts) == 1
+    assert "before path 3 (path c): every 2 path(s)" in prompts[0]
+    assert "press Enter" in prompts[0]
+    # No terminal (a script, CI): the drawing stops there, exit 3.
+    monkeypatch.setattr(sys.stdin, "isatty", lambda: False, raising=False)
+    with pytest.raises(ResharpenStop, match="no terminal") as stop:
+        operator_resharpens(3, "path c", "every 2 path(s)")
+    assert stop.value.exit_code == 3

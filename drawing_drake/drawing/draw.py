@@ -34,6 +34,7 @@ import copy
 import dataclasses as dc
 import logging
 import math
+import sys
 import time
 
 import numpy as np
@@ -209,6 +210,30 @@ def resharpen_reasons(
     return tuple(reasons)
 
 
+class ResharpenStop(InputError):
+    """A robot's drawing stopped where the pencil needed re-sharpening and
+    no operator could confirm it; the paths drawn so far are kept."""
+
+    exit_code = 3
+
+
+def operator_resharpens(order: int, label: str, why: str) -> None:
+    """Wait for the operator at the terminal to re-sharpen the pencil
+    before path ``order``; without a terminal, stop (``ResharpenStop``)."""
+    message = f"re-sharpen the pencil before path {order} ({label}): {why}"
+    if not sys.stdin.isatty():
+        raise ResharpenStop(
+            f"{message}; no terminal to confirm it on, so the drawing "
+            "stopped there (the paths drawn are kept)."
+        )
+    try:
+        input(f"{message}. Sharpen it, then press Enter (Ctrl-C stops): ")
+    except EOFError:
+        raise ResharpenStop(
+            f"{message}; the terminal closed, so the drawing stopped there."
+        ) from None
+
+
 def draw_drawing(
     plan: DrawingPlan,
     scenario: Scenario,
@@ -222,6 +247,7 @@ def draw_drawing(
     planner=None,
     rules: CorrectionRules | None = None,
     meshcat=None,
+    resharpen=None,
 ) -> Drawing:
     """Draw ``plan``'s paths in order; see the module's docstring.
 
@@ -244,6 +270,10 @@ def draw_drawing(
         reach is planned as the closest stroke, with a warning).
       meshcat: a Meshcat to show the drawing forming in (simulation), or
         None.
+      resharpen: on a robot, ``resharpen(order, label, why)`` returns once
+        the operator has re-sharpened the pencil (None:
+        ``operator_resharpens``); unused in simulation, where the world's
+        pencil is sharpened.
 
     Raises:
       InputError: a bad ``correct_every``, ``resharpen_every`` or
@@ -282,6 +312,12 @@ def draw_drawing(
                 path.label,
                 _why(reasons, previous, resharpen_every, resharpen_error),
             )
+            if hardware:
+                (resharpen or operator_resharpens)(
+                    k,
+                    path.label,
+                    _why(reasons, previous, resharpen_every, resharpen_error),
+                )
             estimate, carried = float(scenario.tool.d0), None
             fit.sharpened()
         this = copy.deepcopy(scenario)
