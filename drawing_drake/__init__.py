@@ -6,7 +6,15 @@ Zheng, Bujarbaruah and Borrelli, "Data-Driven Optimization for Deposition
 with Degradable Tools".
 """
 
+import os
 from importlib.metadata import PackageNotFoundError, version
+
+# The project's linear algebra is many small solves, and its parallel runs
+# fork one worker per core: OpenBLAS's own threads would contend with them
+# for the same cores (a diagnosis took 66 s with them, 40 s without;
+# docs/performance.md). Set before numpy loads; a user's setting wins.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
 
 try:
     __version__ = version("drawing-drake")
