@@ -9,10 +9,16 @@ camera (``drawing.draw``), written as one run log per path, the sheet, the
 width errors and ``drawing.yaml`` (``drawing.drawn``; docs/design.md).
 """
 
-import time
 from pathlib import Path
 
-from drawing_drake.cli.options import add_out, add_scenario_options, finite
+from drawing_drake.cli.options import (
+    add_meshcat_options,
+    add_out,
+    add_scenario_options,
+    finite,
+    hold_meshcat,
+    start_meshcat,
+)
 from drawing_drake.drawing.hatch import DEFAULT_OVERLAP
 from drawing_drake.errors import InputError
 from drawing_drake.outputs import Outputs
@@ -112,17 +118,11 @@ def add_parser(commands) -> None:
         action="store_true",
         help="write the plan of the drawing only (drawing.yaml, paths/*.csv)",
     )
-    draw.add_argument(
-        "--meshcat",
-        action="store_true",
-        help="show the drawing forming in Meshcat (prints the URL; runs in "
-        "real time): every finished path stays on the sheet while the arm "
-        "draws the next; simulation only",
-    )
-    draw.add_argument(
-        "--hold",
-        action="store_true",
-        help="with --meshcat, keep serving after the drawing until Ctrl-C",
+    add_meshcat_options(
+        draw,
+        "the drawing forming (every finished path stays on the sheet while "
+        "the arm draws the next; simulation only)",
+        "the drawing",
     )
     add_out(
         draw,
@@ -183,12 +183,7 @@ def run(args) -> int:
         if args.dry_run:
             result.write_drawing_plan(plan, staged, name)
         else:
-            meshcat = None
-            if args.meshcat:
-                from pydrake.geometry import Meshcat
-
-                meshcat = Meshcat()
-                print(f"Meshcat: {meshcat.web_url()}", flush=True)
+            meshcat = start_meshcat(args)
             done = drawn.write_drawing(
                 plan,
                 scenario,
@@ -202,13 +197,7 @@ def run(args) -> int:
     print(summary(plan, args.out, drawn=not args.dry_run))
     if not args.dry_run:
         print(drawn_summary(done, args.out))
-    if args.hold:
-        print("serving Meshcat until Ctrl-C", flush=True)
-        try:
-            while True:
-                time.sleep(0.5)
-        except KeyboardInterrupt:
-            pass
+    hold_meshcat(args)
     return 0
 
 

@@ -2,6 +2,7 @@
 
 import argparse
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -109,3 +110,43 @@ def width_summary(metric: dict) -> str:
         f"{metric['samples_measured']} of {metric['samples']} samples, "
         f"{describe_V(metric)}"
     )
+
+
+def add_meshcat_options(
+    parser: argparse.ArgumentParser, shows: str, after: str
+):
+    """``--meshcat`` (help: what it ``shows``) and ``--hold`` (keep serving
+    ``after`` the run)."""
+    parser.add_argument(
+        "--meshcat",
+        action="store_true",
+        help=f"show {shows} in Meshcat (prints the URL; runs in real time)",
+    )
+    parser.add_argument(
+        "--hold",
+        action="store_true",
+        help=f"with --meshcat, keep serving after {after} until Ctrl-C",
+    )
+
+
+def start_meshcat(args):
+    """A Meshcat when ``--meshcat`` was given (its URL printed), else None."""
+    if not args.meshcat:
+        return None
+    from pydrake.geometry import Meshcat
+
+    meshcat = Meshcat()
+    print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    return meshcat
+
+
+def hold_meshcat(args) -> None:
+    """With ``--hold``, serve until Ctrl-C."""
+    if not args.hold:
+        return
+    print("serving Meshcat until Ctrl-C", flush=True)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass

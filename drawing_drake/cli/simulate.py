@@ -2,13 +2,15 @@
 
 import logging
 import math
-import time
 from pathlib import Path
 
 from drawing_drake.cli.options import (
+    add_meshcat_options,
     add_out,
     add_scenario_options,
     finite,
+    hold_meshcat,
+    start_meshcat,
     width_summary,
 )
 from drawing_drake.errors import InputError
@@ -42,16 +44,7 @@ def add_parser(commands) -> None:
         default=1.5,
         help="open-loop contact force (N), with --reference alone",
     )
-    simulate.add_argument(
-        "--meshcat",
-        action="store_true",
-        help="show the run in Meshcat (prints the URL; runs in real time)",
-    )
-    simulate.add_argument(
-        "--hold",
-        action="store_true",
-        help="with --meshcat, keep serving after the run until Ctrl-C",
-    )
+    add_meshcat_options(simulate, "the run", "the run")
     add_out(simulate, "run directory to write")
     simulate.set_defaults(func=run)
 
@@ -99,12 +92,7 @@ def run(args) -> int:
                 plan.force[0],
                 math.degrees(plan.psi[0]),
             )
-        meshcat = None
-        if args.meshcat:
-            from pydrake.geometry import Meshcat
-
-            meshcat = Meshcat()
-            print(f"Meshcat: {meshcat.web_url()}", flush=True)
+        meshcat = start_meshcat(args)
         result = draw_stroke(scenario, plan, reference, meshcat=meshcat)
         write_run(result.log, staged)
     metric = error_metric(result.log.widths["width"], reference.width)
@@ -115,11 +103,5 @@ def run(args) -> int:
         f"{width_summary(metric)}\nsimulated {result.simulated_time:.2f} s in "
         f"{result.wall_time:.2f} s\nwrote run log {args.out}"
     )
-    if args.hold:
-        print("serving Meshcat until Ctrl-C", flush=True)
-        try:
-            while True:
-                time.sleep(0.5)
-        except KeyboardInterrupt:
-            pass
+    hold_meshcat(args)
     return 0
