@@ -2,19 +2,22 @@
 """A drawing of many paths drawn three ways in simulation, one pencil each.
 
 The drawing (made here, as SVG) is one a 1 mm pencil can draw as the
-width law assumes: 20 tiles of 36 x 30 mm, each a letter 15 mm tall
-(L, Z, V, N: corners of 90, 51, 44 and 39 deg; 25-50 mm of path) or, in
-four tiles, a circle of radius 10 mm, beside a 9-11 mm horizontal and a
-12-14 mm vertical line: 60 paths (16 letters, 4 circles, 40 lines), three
-widths (0.95, 1.0, 1.05 mm, cycling), 1.31 m pen-down. One circle is
-filled: besides its outline it is hatched, 20 more paths (hatch lines
-along the ellipse's major axis, each asked the major width at its
-predicted depth; the fill's passes against a round tip's are printed).
-Every tile mixes kinds and the drawing's order (by pen-up travel) visits
-a tile's paths together, so any ten consecutive paths mix letters and
-lines (circles: one in 15), except the fill's run of hatch lines; the
-drift is also printed per kind (its first third of paths against its
-last third).
+width law assumes, and one pencil can draw to its end: 20 tiles of 36 x
+30 mm, each a letter 15 mm tall (L, Z, V, N: corners of 90, 51, 44 and
+39 deg; 25-50 mm of path) or, in four tiles, a circle of radius 14 mm
+(its tangent turns at 1.79 rad/s at 25 mm/s, within the pencil's heading
+rate), beside (or, in a circle, inside) a 9-11 mm horizontal line and
+beside a 12-14 mm vertical one: 60 paths (16 letters, 4 circles, 40
+lines), three widths (0.95, 1.0, 1.05 mm, cycling by tile and by path,
+so every kind is asked each), 1.41 m pen-down (1.49 m with the hatch).
+One filled region, a 9 mm square inside a circle, is hatched: 9 more
+paths (hatch lines along the ellipse's major axis, each asked the major
+width at its predicted depth; the fill's passes against a round tip's
+are printed). Every tile mixes
+kinds and the drawing's order (by pen-up travel) visits a tile's paths
+together, so any ten consecutive paths mix letters and lines, except the
+fill's run of hatch lines; the drift is also printed per kind (its first
+third of paths against its last third).
 
 The world wears 30 % faster than the planning model believes (``world.K_d``
 0.78e-3 against 0.6e-3 1/N) and presses 25 % harder (paper_gamma50.yaml's
@@ -84,60 +87,74 @@ LETTERS = {
     "V": [(0, 0), (6, 15), (12, 0)],
     "N": [(0, 15), (0, 0), (12, 15), (12, 0)],
 }
-#: Tile size (mm) and grid; circles (r = 10 mm) in these tiles, letters
-#: in the others.
+#: Tile size (mm) and grid; circles in these tiles, letters in the others.
 TILE = (36.0, 30.0)
 COLUMNS = 5
 CIRCLE_TILES = (2, 6, 13, 17)
-CIRCLE_RADIUS = 10.0  # mm
-#: The filled circle: its outline drawn, its inside hatched.
+#: A circle's radius (mm): at the drawing's 25 mm/s its tangent turns at
+#: 1.79 rad/s, within the 0.9 x planner.max_psi_rate (2 rad/s) the
+#: heading guess turns at, so psi can hold the width all the way round
+#: (a 10 mm circle turns at 2.5 rad/s: psi drifts 72 deg per turn, and
+#: keeping it would need wrist_3 at the UR5e's 0.9 x pi rad/s).
+CIRCLE_RADIUS = 14.0
+#: The filled region: a square (its side, mm) inside this tile's circle,
+#: hatched only (no outline).
 FILLED_TILE = 13
+FILLED_SIDE = 9.0
 
 
 def drawing_svg(tiles: int) -> str:
     """The benchmark's SVG: ``tiles`` tiles of 36 x 30 mm, five to a row,
-    each a letter 15 mm tall (or a circle of radius 10 mm) beside a
-    horizontal and a vertical line (10-12 mm), so that every tile mixes
-    kinds and the drawing's order (by pen-up travel) visits a tile's
-    paths together; the widths cycle through ``WIDTHS``."""
+    each a letter 15 mm tall (or a circle of radius 14 mm, the tile's
+    horizontal line inside it) beside a horizontal and a vertical line
+    (10-12 mm), so that every tile mixes kinds and the drawing's order
+    (by pen-up travel) visits a tile's paths together. The widths cycle
+    through ``WIDTHS`` by tile and by path in the tile, so that every
+    kind is asked all three. One circle tile holds the filled square."""
     items = []
     names = list(LETTERS)
-    k = 0
-
-    def width():
-        nonlocal k
-        k += 1
-        return WIDTHS[(k - 1) % 3]
-
     letter = 0
     for i in range(tiles):
         x = 12 + TILE[0] * (i % COLUMNS)
         y = 12 + TILE[1] * (i // COLUMNS)
+
+        def width(j, i=i):
+            return WIDTHS[(i + j) % len(WIDTHS)]
+
+        length = 10 + i % 3  # mm
         if i in CIRCLE_TILES:
-            fill = "#808080" if i == FILLED_TILE else "none"
             items.append(
-                f'<circle id="c{i}" cx="{x + 11}" cy="{y + 12}" '
-                f'r="{CIRCLE_RADIUS:g}" fill="{fill}" stroke="black" '
-                f'stroke-width="{width()}"/>'
+                f'<circle id="c{i}" cx="{x + 15}" cy="{y + 15}" '
+                f'r="{CIRCLE_RADIUS:g}" fill="none" stroke="black" '
+                f'stroke-width="{width(0)}"/>'
             )
+            h = (x + 10, y + 19)  # Inside the circle.
+            v = (x + 33, y + 8)
+            if i == FILLED_TILE:
+                side = FILLED_SIDE
+                items.append(
+                    f'<rect id="f{i}" x="{x + 15 - side / 2:g}" '
+                    f'y="{y + 5}" width="{side:g}" height="{side:g}" '
+                    'fill="#808080" stroke="none"/>'
+                )
         else:
             shape = LETTERS[names[letter % len(names)]]
             letter += 1
             points = " ".join(f"{x + 2 + px},{y + 3 + py}" for px, py in shape)
             items.append(
                 f'<polyline id="t{i}" points="{points}" fill="none" '
-                f'stroke="black" stroke-width="{width()}"/>'
+                f'stroke="black" stroke-width="{width(0)}"/>'
             )
-        length = 10 + i % 3  # mm
+            h, v = (x + 22, y + 4), (x + 28, y + 9)
         items.append(
-            f'<line id="h{i}" x1="{x + 22}" y1="{y + 4}" '
-            f'x2="{x + 22 + length * 0.9:g}" y2="{y + 4}" '
-            f'stroke="black" stroke-width="{width()}"/>'
+            f'<line id="h{i}" x1="{h[0]}" y1="{h[1]}" '
+            f'x2="{h[0] + length * 0.9:g}" y2="{h[1]}" '
+            f'stroke="black" stroke-width="{width(1)}"/>'
         )
         items.append(
-            f'<line id="v{i}" x1="{x + 28}" y1="{y + 9}" x2="{x + 28}" '
-            f'y2="{y + 9 + length * 1.2:g}" stroke="black" '
-            f'stroke-width="{width()}"/>'
+            f'<line id="v{i}" x1="{v[0]}" y1="{v[1]}" x2="{v[0]}" '
+            f'y2="{v[1] + length * 1.2:g}" stroke="black" '
+            f'stroke-width="{width(2)}"/>'
         )
     return (
         '<svg xmlns="http://www.w3.org/2000/svg" width="200mm" '
@@ -278,9 +295,10 @@ def run(args) -> int:
     kinds = "".join(letter(p) for p in plan.paths)
     print(
         f"{len(plan.paths)} paths ({kinds.count('t')} letters, "
-        f"{kinds.count('c')} circles ({len(plan.fills)} filled), "
+        f"{kinds.count('c')} circles, "
         f"{kinds.count('h') + kinds.count('v')} lines, {kinds.count('f')} "
-        f"hatch lines), {plan.length * 1e3:.0f} mm pen-down, "
+        f"hatch lines of {len(plan.fills)} fill), {plan.length * 1e3:.0f} mm "
+        "pen-down, "
         f"{plan.drawing_time:.1f} s; pen-up {plan.pen_up * 1e3:.0f} mm "
         f"(SVG order {plan.pen_up_svg_order * 1e3:.0f} mm); widths "
         f"{', '.join(f'{w:g}' for w in WIDTHS)} mm; nominal force "
