@@ -46,7 +46,12 @@ from drawing_drake.drawing.correct import (
     limited,
     trusted_width_error,
 )
-from drawing_drake.drawing.plan import DrawingPlan, PlannedPath
+from drawing_drake.drawing.plan import (
+    DrawingPlan,
+    PlannedPath,
+    shortfall_words,
+    width_shortfall,
+)
 from drawing_drake.errors import InputError
 from drawing_drake.measurement.raster import error_metric
 from drawing_drake.planning.ocp import plan_scenario
@@ -104,6 +109,9 @@ class DrawnPath:
         planner's, the run's, its diagram time, and pen-down wall time.
       unreachable: why the planner could not reach the reference (empty
         when it could).
+      shortfall: (too narrow, too wide) (m, each >= 0): how far the
+        widths asked lie outside what the tip as estimated draws
+        (``plan.width_shortfall``); (0, 0) within reach.
       stopped: why the robot stopped the run ("" when it did not).
     """
 
@@ -126,6 +134,7 @@ class DrawnPath:
     stopped: str = ""
     resharpened_because: tuple[str, ...] = ()
     trusted_error: float | None = None
+    shortfall: tuple[float, float] = (0.0, 0.0)
 
 
 @dc.dataclass
@@ -296,11 +305,13 @@ def draw_drawing(
         start = time.perf_counter()
         planned, unreachable = (planner or plan_path)(path.reference, this)
         planning_time = time.perf_counter() - start
+        shortfall = width_shortfall(path.reference, estimate, this)
         if unreachable:
             _log.warning(
-                "%s: unreachable with the tip as estimated (d = %.4f mm): "
-                "%s; drawing the closest stroke.",
+                "%s: %s for the tip as estimated (d = %.4f mm): %s; "
+                "drawing the closest stroke.",
                 path.label,
+                shortfall_words(shortfall),
                 estimate * 1e3,
                 "; ".join(unreachable),
             )
@@ -358,6 +369,7 @@ def draw_drawing(
                 simulated_time=run.simulated_time,
                 draw_wall_time=run.draw_wall_time,
                 unreachable=unreachable,
+                shortfall=shortfall,
                 trusted_error=trusted_width_error(widths, path.reference),
             )
         )

@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 
 from drawing_drake.drawing.draw import Drawing, DrawnPath, draw_drawing
-from drawing_drake.drawing.plan import DrawingPlan
+from drawing_drake.drawing.plan import DrawingPlan, shortfall_words
 from drawing_drake.drawing.result import PATHS, path_names, plan_document
 from drawing_drake.drawing.widths_svg import (
     COLOR_MAP,
@@ -157,6 +157,7 @@ def _drawn_entry(drawn: DrawnPath) -> dict:
         "simulated_time": float(drawn.simulated_time),
         "draw_wall_time": float(drawn.draw_wall_time),
         "unreachable": list(drawn.unreachable),
+        "shortfall": [float(v) for v in drawn.shortfall],
     }
 
 
@@ -194,6 +195,7 @@ def summary_text(drawing: Drawing) -> str:
         f"sample): **{_um(error)} um**.",
         "",
         *_resharpening(drawing),
+        *_closest(drawing),
         "| path | id | length (mm) | width asked (um) | width error (um) | "
         "found | d before (mm) | d after: predicted / estimated / world "
         "(mm) |",
@@ -277,6 +279,24 @@ def _resharpening(drawing: Drawing) -> list[str]:
     done = ", ".join(str(k) for k in before) if before else "none"
     return [
         f"Re-sharpened {' or '.join(rules)}: before paths {done}.",
+        "",
+    ]
+
+
+def _closest(drawing: Drawing) -> list[str]:
+    """The summary's sentence on the paths drawn as the closest stroke
+    (out of the estimated tip's reach), and a blank line; none when
+    every path was within reach."""
+    out = [
+        f"{p.order} ({p.path.id}: {shortfall_words(p.shortfall)})"
+        for p in drawing.paths
+        if p.unreachable
+    ]
+    if not out:
+        return []
+    return [
+        "Out of reach of the tip as estimated, drawn as the closest "
+        f"stroke: paths {', '.join(out)}.",
         "",
     ]
 

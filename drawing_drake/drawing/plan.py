@@ -402,20 +402,77 @@ def _check_path(label, reference, depth, force, scenario) -> float:
     )
     problems = reachability_problems(problem)
     if problems:
-        narrow, wide = drawable_widths(depth, scenario)
         raise InputError(
-            f"{label}: widths {reference.width.min() * 1e3:.3f}-"
-            f"{reference.width.max() * 1e3:.3f} mm cannot be drawn with the "
-            f"tip as worn by then (d = {depth * 1e3:.3f} mm: "
-            f"{narrow * 1e3:.3f}-{wide * 1e3:.3f} mm at gamma = "
-            f"{math.degrees(scenario.tool.gamma):.1f} deg): "
-            + "; ".join(problems)
-            + "."
+            _unreachable(label, reference, depth, problem, scenario, problems)
         )
     forces = np.full(len(reference), force)
     d = predict_tip_depth(reference.x, reference.y, forces, depth, model.K_d)
     _check_arm(label, reference, tool_then, scenario, force)
     return float(d[-1])
+
+
+def width_shortfall(reference, depth: float, scenario) -> tuple[float, float]:
+    """(too narrow, too wide) (m, each >= 0): how far ``reference``'s
+    widths lie outside what the tip draws from ``depth`` (m) on, over the
+    planner's force bounds (``ocp_problem.width_shortfall``)."""
+    from drawing_drake.planning import ocp_problem
+
+    problem = ocp_problem.make_problem(
+        reference,
+        dc.replace(scenario.tool, d0=depth),
+        scenario.planning_model,
+        scenario.surface_map,
+        scenario.planner,
+    )
+    return ocp_problem.width_shortfall(problem)
+
+
+def shortfall_words(shortfall: tuple[float, float]) -> str:
+    """``(too narrow, too wide)`` (m) in words: "too narrow by 12.3 um";
+    a shortfall within ``ocp_problem.REACH_SLACK`` is none."""
+    from drawing_drake.planning.ocp_problem import REACH_SLACK
+
+    words = [
+        f"too {name} by {value * 1e6:.1f} um"
+        for name, value in zip(("narrow", "wide"), shortfall, strict=True)
+        if value > REACH_SLACK
+    ]
+    return " and ".join(words) or "within reach"
+
+
+def _unreachable(label, reference, depth, problem, scenario, problems) -> str:
+    """The refusal of a path whose widths the tip as worn by then cannot
+    draw: which way, by how much, the numbers, and what would draw it."""
+    from drawing_drake.planning.ocp_problem import width_shortfall as short
+
+    narrow, wide = drawable_widths(depth, scenario)
+    too_narrow, too_wide = short(problem)
+    sharp = drawable_widths(float(scenario.tool.d0), scenario)[0]
+    hints = []
+    if too_narrow and reference.width.min() >= sharp:
+        hints.append(
+            "re-sharpen before it (--resharpen-every K) or ask it wider"
+        )
+    elif too_narrow:
+        hints.append(
+            f"not even the sharpened tip draws it (its narrowest is "
+            f"{sharp * 1e3:.3f} mm): ask it wider"
+        )
+    if too_wide:
+        hints.append(
+            f"ask at most {wide * 1e3:.3f} mm, or draw it where the tip "
+            "has worn more"
+        )
+    hint = "; ".join(hints)
+    return (
+        f"{label}: widths {reference.width.min() * 1e3:.3f}-"
+        f"{reference.width.max() * 1e3:.3f} mm cannot be drawn with the tip "
+        f"as worn by then, {shortfall_words((too_narrow, too_wide))} (d = "
+        f"{depth * 1e3:.3f} mm: {narrow * 1e3:.3f}-{wide * 1e3:.3f} mm at "
+        f"gamma = {math.degrees(scenario.tool.gamma):.1f} deg): "
+        + "; ".join(problems)
+        + f". {hint[:1].upper()}{hint[1:]}."
+    )
 
 
 def _check_arm(label, reference, tool_then, scenario, force) -> None:

@@ -57,6 +57,9 @@ REMOVED_SOLVERS = {
 #: --scale); beyond this limit a stroke is planned in pieces.
 MAX_SAMPLES = 120_000
 WIDTH_MODELS = ("paper", "swept")
+#: A width beyond the tip's reach by no more than this (m) is reachable:
+#: round-off, far below what a camera resolves.
+REACH_SLACK = 1e-6
 
 
 class PlanningError(InputError):
@@ -304,24 +307,46 @@ def width_range(d_narrow, d_wide, tool_config: ToolConfig, width_model):
     return narrowest, c_alpha * d_wide
 
 
-def reachability_problems(problem: StrokeProblem) -> list[str]:
-    """Why the reference cannot be drawn, in numbers; empty if it can.
-
-    At each sample the tip can draw from the narrowest width of the least
-    worn tip (always at the force floor) to the widest of the most worn one
-    (always at the force limit).
-    """
-    reference = problem.reference
-    c_alpha, _ = problem.width_per_depth
+def reach(problem: StrokeProblem):
+    """(d_low, d_high, narrowest, widest), each (N,) (m): at each sample
+    the depth of the least worn tip (always at the force floor) and its
+    narrowest width, the depth of the most worn one (always at the force
+    limit) and its widest."""
     d_low = problem.depth(problem.z_bounds[1])
     d_high = problem.depth(problem.z_bounds[0])
     narrowest, widest = width_range(
         d_low, d_high, problem.tool, problem.config.width_model
     )
-    slack = 1e-6
+    return d_low, d_high, narrowest, widest
+
+
+def width_shortfall(problem: StrokeProblem) -> tuple[float, float]:
+    """(too narrow, too wide) (m, each >= 0): the most a reference width
+    lies below the narrowest the tip draws there, and above the widest
+    (``reach``); (0, 0) for a reachable reference."""
+    _, _, narrowest, widest = reach(problem)
+    width = problem.reference.width
+    return (
+        max(float(np.max(narrowest - width)), 0.0),
+        max(float(np.max(width - widest)), 0.0),
+    )
+
+
+def reachability_problems(problem: StrokeProblem) -> list[str]:
+    """Why the reference cannot be drawn, in numbers; empty if it can.
+
+    At each sample the tip can draw from the narrowest width of the least
+    worn tip (always at the force floor) to the widest of the most worn one
+    (always at the force limit); a width beyond either by more than
+    ``REACH_SLACK`` is a problem.
+    """
+    reference = problem.reference
+    c_alpha, _ = problem.width_per_depth
+    d_low, d_high, narrowest, widest = reach(problem)
     gamma = math.degrees(problem.tool.gamma)
     found = []
-    wide = np.flatnonzero(reference.width > widest + slack)
+    over = reference.width - widest
+    wide = np.flatnonzero(over > REACH_SLACK)
     if wide.size:
         k = int(wide[0])
         need = reference.width[k] / c_alpha
@@ -331,17 +356,20 @@ def reachability_problems(problem: StrokeProblem) -> list[str]:
             f" = {gamma:.1f} deg; d0 = {problem.tool.d0 * 1e3:.3f} mm and at "
             f"most {(d_high[k] - problem.tool.d0) * 1e3:.3f} mm of wear by "
             f"then at the {problem.config.max_force:g} N force limit "
-            f"({wide.size} of {len(reference)} samples too wide)"
+            f"({wide.size} of {len(reference)} samples too wide, by up to "
+            f"{np.max(over) * 1e6:.1f} um)"
         )
-    narrow = np.flatnonzero(reference.width < narrowest - slack)
+    under = narrowest - reference.width
+    narrow = np.flatnonzero(under > REACH_SLACK)
     if narrow.size:
         k = int(narrow[0])
         found.append(
             f"{reference.width[k] * 1e3:.3f} mm (sample {k}, t = "
-            f"{reference.t[k]:.3f} s) is narrower than the "
-            f"{narrowest[k] * 1e3:.3f} mm the tip draws at its narrowest "
-            f"there (d = {d_low[k] * 1e3:.3f} mm, gamma = {gamma:.1f} deg) "
-            f"({narrow.size} of {len(reference)} samples too narrow)"
+            f"{reference.t[k]:.3f} s) is {under[k] * 1e6:.1f} um narrower "
+            f"than the {narrowest[k] * 1e3:.3f} mm the tip draws at its "
+            f"narrowest there (d = {d_low[k] * 1e3:.3f} mm, gamma = "
+            f"{gamma:.1f} deg) ({narrow.size} of {len(reference)} samples "
+            f"too narrow, by up to {np.max(under) * 1e6:.1f} um)"
         )
     return found
 
