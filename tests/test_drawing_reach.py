@@ -10,6 +10,7 @@ import yaml
 from drawing_drake.cli import main
 from drawing_drake.config import PlanningModelConfig, ToolConfig
 from drawing_drake.drawing.plan import (
+    fast_turn,
     plan_drawing,
     shortfall_words,
     width_shortfall,
@@ -19,7 +20,7 @@ from drawing_drake.errors import InputError
 from drawing_drake.planning import ocp_problem
 from drawing_drake.planning.surface_map import SurfaceMap
 from drawing_drake.scenario import LoadScenario
-from drawing_drake.stroke import line_stroke
+from drawing_drake.stroke import arc_stroke, line_stroke, paper_stroke
 from tests.helpers import FAST, SCENARIOS
 
 GAMMA50 = SCENARIOS / "paper_gamma50.yaml"
@@ -168,3 +169,38 @@ def test_a_path_the_estimate_puts_out_of_reach_is_drawn_closest(
     )
     summary = (out / "summary.md").read_text()
     assert f"closest stroke: paths 2 (b: {words})." in summary
+
+
+def test_fast_turn_times_a_tight_arc_and_not_a_corner():
+    # A circle of radius r at speed v turns its tangent at v / r: 2.5 rad/s
+    # for 10 mm at 25 mm/s, over the 2 rad/s the pencil may turn, for the
+    # whole circle; 14 mm turns at 1.79 rad/s. An L's corner turns once.
+    tight = arc_stroke(radius=0.010, sweep=2 * math.pi, width=0.9e-3)
+    seconds, peak = fast_turn(tight, 2.0)
+    assert peak == pytest.approx(2.5, rel=0.01)
+    assert seconds == pytest.approx(tight.duration, abs=0.05)
+    assert fast_turn(
+        arc_stroke(radius=0.014, sweep=2 * math.pi, width=0.9e-3), 2.0
+    ) == (0.0, pytest.approx(0.025 / 0.014, rel=0.01))
+    corner = paper_stroke()
+    seconds, peak = fast_turn(corner, 2.0)
+    assert peak > 100 and seconds <= 0.008
+
+
+def test_a_circle_the_pencil_cannot_follow_is_warned_and_recorded(
+    tmp_path, caplog
+):
+    circles = (
+        '<circle id="tight" cx="50" cy="50" r="10" fill="none" '
+        'stroke="black" stroke-width="0.9"/>'
+        '<circle id="easy" cx="120" cy="50" r="14" fill="none" '
+        'stroke="black" stroke-width="0.9"/>'
+    )
+    scenario = LoadScenario(filename=GAMMA50, scenario_text=FAST)
+    plan = plan_drawing(read_svg(svg(tmp_path, circles)), scenario)
+    by_id = {p.id: p for p in plan.paths}
+    assert by_id["tight"].fast_turn > 2.0
+    assert by_id["easy"].fast_turn == 0.0
+    warned = [r.getMessage() for r in caplog.records]
+    assert sum("faster than planner.max_psi_rate" in m for m in warned) == 1
+    assert any("tight" in m and "2.50 rad/s" in m for m in warned)

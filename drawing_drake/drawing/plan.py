@@ -23,12 +23,19 @@ does not change pen-up. A path is refused when:
   whole turns away (``motion.turns_to_fit``), or a point is out of the
   arm's reach (IK at every ``IK_EVERY``-th sample).
 
+A path the pencil can draw but not follow is warned about: at gamma > 0,
+where its tangent turns faster than ``planner.max_psi_rate`` for
+``FAST_TURN_TIME`` or longer (a tight arc; a polyline's corner turns at
+one sample and is not counted), the ellipse's angle lags the curve and
+its widths there are off (``PlannedPath.fast_turn``).
+
 A filled region becomes hatch lines (``fill``, ``hatch``), each a path
 like any other, checked as above; the region is one unit of the order,
 its lines hatched at the depth the drawing reaches it.
 """
 
 import dataclasses as dc
+import logging
 import math
 
 import numpy as np
@@ -52,6 +59,13 @@ from drawing_drake.stroke import MAX_DT, MAX_SPEED, MIN_DT, ReferenceStroke
 IK_EVERY = 5
 
 
+_log = logging.getLogger(__name__)
+
+#: How long (s) a path's tangent may turn faster than the pencil can
+#: follow before the plan warns (``fast_turn``).
+FAST_TURN_TIME = 0.2
+
+
 @dc.dataclass(frozen=True)
 class PlannedPath:
     """One path of the drawing plan, in drawing order.
@@ -67,6 +81,8 @@ class PlannedPath:
       pen_up_before: travel (m) from the previous path's end (0 for the
         first).
       hatch: the id of the fill it hatches, None for a drawn path.
+      fast_turn: the longest time (s) its tangent turns faster than
+        ``planner.max_psi_rate`` (0 at gamma = 0, or where it never does).
     """
 
     id: str
@@ -80,6 +96,7 @@ class PlannedPath:
     depth: tuple[float, float]
     pen_up_before: float
     hatch: str | None = None
+    fast_turn: float = 0.0
 
 
 @dc.dataclass(frozen=True)
@@ -270,6 +287,21 @@ class _Walk:
             else np.hypot(*(start - self.previous_end))
         )
         self.previous_end = reference.positions()[-1]
+        fast = 0.0
+        if self.scenario.tool.gamma > 0:
+            limit = self.scenario.planner.max_psi_rate
+            fast, peak = fast_turn(reference, limit)
+            if fast >= FAST_TURN_TIME:
+                _log.warning(
+                    "%s: its tangent turns at up to %.2f rad/s, faster than "
+                    "planner.max_psi_rate = %.2f rad/s, for %.2f s: the "
+                    "pencil's lean lags the curve and its widths there will "
+                    "be off; draw it slower (--speed) or larger.",
+                    path.label,
+                    peak,
+                    limit,
+                    fast,
+                )
         self.planned.append(
             PlannedPath(
                 id=path.id,
@@ -283,6 +315,7 @@ class _Walk:
                 depth=(depth, after),
                 pen_up_before=float(gap),
                 hatch=hatch,
+                fast_turn=fast,
             )
         )
         self.depth = after
@@ -340,6 +373,21 @@ class _Walk:
                 for before, after in zip(ends, ends[1:], strict=False)
             )
         )
+
+
+def fast_turn(reference, limit: float) -> tuple[float, float]:
+    """(the longest time (s) ``reference``'s tangent turns faster than
+    ``limit`` (rad/s) without a break, the fastest turn (rad/s))."""
+    x, y = reference.x, reference.y
+    heading = np.unwrap(np.arctan2(np.diff(y), np.diff(x)))
+    if len(heading) < 2:
+        return 0.0, 0.0
+    rate = np.abs(np.diff(heading)) / np.diff(reference.t)[1:]
+    longest = run = 0
+    for over in rate > limit:
+        run = run + 1 if over else 0
+        longest = max(longest, run)
+    return longest * float(reference.t[1] - reference.t[0]), float(rate.max())
 
 
 def drawable_widths(d: float, scenario) -> tuple[float, float]:

@@ -64,6 +64,7 @@ def plan_document(plan: DrawingPlan, scenario_name: str | None) -> dict:
                 "pen_up_before": float(path.pen_up_before),
                 "fill": path.fill,
                 "hatch": path.hatch,
+                "fast_turn": float(path.fast_turn),
             }
         )
     where = plan.placement
