@@ -2,6 +2,7 @@
 their ports (RTDE, dashboard, scripts), with their threads and sockets."""
 
 import socket
+import sys
 import threading
 
 from drawing_drake.hardware import clock
@@ -19,7 +20,11 @@ class UrControllerEmulator:
     """The loopback controller; use as a context manager, or ``start`` and
     ``stop``. ``kill`` drops every connection at once, as a controller that
     loses power or network does. ``scripts`` keeps every program sent;
-    ``program`` is the last one understood (``urscript``)."""
+    ``program`` is the last one understood (``urscript``). ``fault`` says
+    why the control loop failed (the emulated arm raised), or is None:
+    the running program is then stopped, as a real controller's fault
+    stops it, and the arm no longer moves.
+    """
 
     def __init__(self, arm, *, host="127.0.0.1", rate=500.0, camera_file=None):
         self.arm = arm
@@ -28,6 +33,7 @@ class UrControllerEmulator:
         self.camera_file = camera_file
         self.scripts = []
         self.program = None
+        self.fault = None
         self.registers = Registers()
         self._stop = threading.Event()
         self._threads = []
@@ -104,10 +110,23 @@ class UrControllerEmulator:
         running = [self.arm.running]
 
         def step():
+            if self.fault is not None:
+                return False
             program = self.program
-            if program is not None and self.arm.running:
-                program.step(period, self.registers.inputs())
-            self.arm.step(period)
+            try:
+                if program is not None and self.arm.running:
+                    program.step(period, self.registers.inputs())
+                self.arm.step(period)
+            except Exception as error:  # The emulated arm, whatever it is.
+                self.fault = f"{type(error).__name__}: {error}"
+                self.arm.stop(f"emulator fault: {self.fault}")
+                print(
+                    f"emulator: the control loop failed ({self.fault}); "
+                    "the program is stopped and the arm no longer moves",
+                    file=sys.stderr,
+                    flush=True,
+                )
+                return False
             now = self.arm.running
             ended = running[0] and not now
             running[0] = now
