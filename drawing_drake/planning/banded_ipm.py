@@ -88,11 +88,12 @@ class _Stroke:
         c, model = problem.config, problem.model
         self.problem = problem
         self.n, self.dt = problem.size, problem.dt
-        self.free_psi = problem.psi_max > 0
+        self.free_psi = problem.psi_max > 0 and problem.fixed_psi is None
         n = self.n
         # F = k_force z + offset (N, z in mm).
         self.k_force = model.theta / MM
         self.offset = model.theta0 - model.theta * problem.z_ref
+        self.nominal = problem.nominal_force
         # d = d0 + cumsum(gain F) (mm).
         self.gain = MM * model.K_d * problem.step
         self.d0 = MM * problem.tool.d0
@@ -100,6 +101,10 @@ class _Stroke:
         self.turn = np.zeros(n - 1) if problem.turn is None else problem.turn
         self.w_force = self.dt / c.force_tolerance**2
         self.w_rate = 1.0 / (self.dt * (MM * c.z_speed_tolerance) ** 2)
+        # The z speed term from the height sent before the first sample.
+        self.z_before = (
+            None if problem.z_before is None else MM * problem.z_before
+        )
         self.w_psi = 1.0 / (self.dt * c.psi_rate_tolerance**2)
         self.w_width = self.dt / c.width_tolerance**2
         low, high = problem.z_bounds
@@ -123,6 +128,10 @@ class _Stroke:
         _put(self.wear_rows, 2, 0, 0, np.ones(n))
         _put(self.wear_rows, 0, 2, 1, -np.ones(n - 1))
         _put(self.wear_rows, 0, 1, 1, -self.gain * self.k_force)
+
+    def _before(self, z) -> float:
+        """The first step from ``z_before`` (mm), 0 without one."""
+        return 0.0 if self.z_before is None else z[0] - self.z_before
 
     def depth(self, z):
         force = self.k_force * z[:-1] + self.offset[:-1]
@@ -152,9 +161,7 @@ class _Stroke:
     def cost(self, z, psi):
         ref = self.problem.reference.width
         width = width_derivatives(self.problem, self.depth(z), psi)[0]
-        force = (
-            self.k_force * z + self.offset - self.problem.config.nominal_force
-        )
+        force = self.k_force * z + self.offset - self.nominal
         heading = (
             self.sign[1:] * psi[1:] - self.sign[:-1] * psi[:-1] + self.turn
         )
@@ -162,6 +169,7 @@ class _Stroke:
             self.w_width * np.sum((width - ref) ** 2)
             + self.w_force * np.sum(force**2)
             + self.w_rate * np.sum(np.diff(z) ** 2)
+            + self.w_rate * self._before(z) ** 2
             + self.w_psi * np.sum(heading**2) * self.free_psi
         )
 
@@ -178,7 +186,7 @@ class _Stroke:
         h_dd, h_dp, h_pp = w * Wd * Wd, w * (Wd * Wp + r * Wdp), w * (Wp * Wp)
         h_pp = h_pp + w * r * Wpp
         g_d, g_psi = w * r * Wd, w * r * Wp
-        force = self.k_force * z + self.offset - problem.config.nominal_force
+        force = self.k_force * z + self.offset - self.nominal
         dz = np.diff(z)
         g_z = 2 * self.w_force * self.k_force * force
         g_z[:-1] -= 2 * self.w_rate * dz
@@ -186,6 +194,9 @@ class _Stroke:
         h_zz = np.full(self.n, 2 * self.w_force * self.k_force**2)
         h_zz[:-1] += 2 * self.w_rate
         h_zz[1:] += 2 * self.w_rate
+        if self.z_before is not None:
+            g_z[0] += 2 * self.w_rate * self._before(z)
+            h_zz[0] += 2 * self.w_rate
         if not self.free_psi:
             return g_z, 0 * z, g_d, h_zz, np.ones(self.n), h_dd, 0 * z
         h_dd, h_dp, h_pp = _clip_2x2(h_dd, h_dp, h_pp)

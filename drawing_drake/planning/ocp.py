@@ -28,6 +28,7 @@ import numpy as np
 
 from drawing_drake import tool
 from drawing_drake.config import PlanningModelConfig, ToolConfig
+from drawing_drake.errors import InputError
 from drawing_drake.planning.banded_ipm import solve_banded_ipm
 from drawing_drake.planning.heading import choose_heading_branches
 from drawing_drake.planning.nlp import solve_nlp
@@ -93,8 +94,17 @@ def plan_stroke(
     warm_start: Plan | None = None,
     sheet: list[float] | None = None,
     log_unreachable: bool = True,
+    nominal_force=None,
+    hold_psi: bool = False,
+    z_before: float | None = None,
 ) -> PlanResult:
     """Plan ``reference`` with the planning model; see the module docstring.
+
+    ``nominal_force``: F_nom per sample (N) instead of
+    ``config.nominal_force``; ``hold_psi``: psi held at ``warm_start``'s
+    (z alone is planned); ``z_before``: the height (m) sent just before
+    the first sample, tied to it by the z speed term. All three are for
+    a window of a stroke being drawn (``systems.stroke_replanner``).
 
     ``sheet``: the paper's ``paper.size`` [along x, along y] (m), when
     given; every sample of a planned stroke presses, so a reference that
@@ -116,7 +126,13 @@ def plan_stroke(
     surface = surface or SurfaceMap()
     config = config or PlannerConfig()
     start = time.perf_counter()
-    problem = make_problem(reference, tool_config, model, surface, config)
+    if hold_psi and warm_start is None:
+        raise InputError("hold_psi: psi is held at a warm start's; give one.")
+    problem = make_problem(
+        reference, tool_config, model, surface, config, nominal_force
+    )
+    if z_before is not None:
+        problem = dc.replace(problem, z_before=float(z_before))
     problems = reachability_problems(problem)
     if problems:
         message = "the reference is unreachable: " + "; ".join(problems) + "."
@@ -133,7 +149,13 @@ def plan_stroke(
         heading = np.interp(reference.t, warm_start.t, warm_start.headings())
     else:
         z0, psi0 = initial_guess(problem)
+    held_psi = psi0
     problem, psi0 = choose_heading_branches(problem, psi0, heading)
+    if hold_psi and problem.psi_max > 0:
+        # The width depends on |psi| alone, so the held one is the warm
+        # start's, whatever branches the heading search chose.
+        psi0 = np.clip(held_psi, 0.0, problem.psi_max)
+        problem = dc.replace(problem, fixed_psi=psi0)
     built = time.perf_counter()
     if config.solver == "ipm":
         z, psi, iterations, status = solve_banded_ipm(problem, z0, psi0)

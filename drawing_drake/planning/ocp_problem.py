@@ -181,6 +181,29 @@ class StrokeProblem:
     # solving (``choose_heading_branches``) so that heading_rate is linear.
     sign: np.ndarray | None = None
     turn: np.ndarray | None = None
+    # (N + 1,) F_nom per sample (N): config.nominal_force, or a caller's
+    # own profile (the closed loop's window pulls to the held plan's).
+    nominal: np.ndarray | None = None
+    # (N + 1,) |psi| (rad) on the chosen branches, held fixed: psi is then
+    # no decision variable (the closed loop's window when the lean is held).
+    fixed_psi: np.ndarray | None = None
+    # The height (m) sent just before the first sample, or None: its z
+    # speed term ties the first sample to it (a window of a stroke being
+    # drawn starts where the commands are).
+    z_before: float | None = None
+
+    @property
+    def nominal_force(self) -> np.ndarray:
+        """F_nom (N) per sample."""
+        if self.nominal is None:
+            return np.full(self.size, self.config.nominal_force)
+        return self.nominal
+
+    def _from_before(self, z):
+        """z (m) with ``z_before`` ahead of it, when there is one."""
+        if self.z_before is None:
+            return np.asarray(z)
+        return np.concatenate([[self.z_before], z])
 
     def heading_steps(self, psi):
         """Change of the pencil's heading per step (rad), (N,)."""
@@ -222,10 +245,13 @@ class StrokeProblem:
         terms = (
             np.sum(((width - self.reference.width) / c.width_tolerance) ** 2)
             + np.sum(
-                ((self.force(z) - c.nominal_force) / c.force_tolerance) ** 2
+                ((self.force(z) - self.nominal_force) / c.force_tolerance) ** 2
             )
-            + np.sum((np.diff(z) / dt / c.z_speed_tolerance) ** 2)
+            + np.sum(
+                (np.diff(self._from_before(z)) / dt / c.z_speed_tolerance) ** 2
+            )
             + np.sum((self.heading_steps(psi) / dt / c.psi_rate_tolerance) ** 2)
+            * (self.fixed_psi is None)
         )
         return float(dt * terms)
 
@@ -236,9 +262,23 @@ def make_problem(
     model: PlanningModelConfig,
     surface: SurfaceMap,
     config: PlannerConfig,
+    nominal_force=None,
 ) -> StrokeProblem:
-    """The condensed OCP for ``reference``; validates the inputs."""
+    """The condensed OCP for ``reference``; validates the inputs.
+    ``nominal_force``: F_nom per sample (N), or None for
+    ``config.nominal_force`` everywhere."""
     validate_planner(config)
+    nominal = None
+    if nominal_force is not None:
+        nominal = np.asarray(nominal_force, float)
+        if nominal.shape != (len(reference),) or not np.all(
+            np.isfinite(nominal)
+        ):
+            raise InputError(
+                f"nominal_force: {nominal.shape} values for a reference of "
+                f"{len(reference)} samples; give one finite force (N) per "
+                "sample."
+            )
     if len(reference) > MAX_SAMPLES:
         raise PlanningError(
             f"the reference has {len(reference)} samples ("
@@ -275,6 +315,7 @@ def make_problem(
         width_per_depth=(float(c_alpha), float(c_beta)),
         psi_max=psi_max,
         z_bounds=(lower, upper),
+        nominal=nominal,
     )
 
 
@@ -353,7 +394,7 @@ def initial_guess(problem: StrokeProblem):
     the width law at that d, turning no faster than allowed.
     """
     c = problem.config
-    force = min(max(c.nominal_force, c.min_force), c.max_force)
+    force = np.clip(problem.nominal_force, c.min_force, c.max_force)
     z = problem.z_ref + (force - problem.model.theta0) / problem.model.theta
     if problem.psi_max == 0:
         return z, np.zeros(problem.size)

@@ -71,7 +71,11 @@ def build_linear_part(problem: StrokeProblem) -> OcpProgram:
     psi = None
     if problem.psi_max > 0:
         psi = prog.NewContinuousVariables(n, "psi")
-        prog.AddBoundingBoxConstraint(0.0, problem.psi_max, psi)
+        if problem.fixed_psi is None:
+            prog.AddBoundingBoxConstraint(0.0, problem.psi_max, psi)
+        else:
+            fixed = problem.fixed_psi
+            prog.AddBoundingBoxConstraint(fixed, fixed, psi)
     lower, upper = problem.z_bounds
     prog.AddBoundingBoxConstraint(MM * lower, MM * upper, z)
     d0 = MM * problem.tool.d0
@@ -95,7 +99,7 @@ def build_linear_part(problem: StrokeProblem) -> OcpProgram:
     # per step, so the problem's Hessian is banded, never an (n, n) array.
     k_force = theta / MM / c.force_tolerance
     offset = (
-        theta0 - theta * problem.z_ref - c.nominal_force
+        theta0 - theta * problem.z_ref - problem.nominal_force
     ) / c.force_tolerance
     k_rate = 1.0 / (MM * dt * c.z_speed_tolerance)
     first = np.zeros(n - 1)
@@ -107,7 +111,17 @@ def build_linear_part(problem: StrokeProblem) -> OcpProgram:
     b = np.stack([k_force * offset[:-1], first * k_force * offset[-1]], 1)
     c0 = offset[:-1] ** 2 + first * offset[-1] ** 2
     add_quadratic_terms(prog, 2 * dt * Q, 2 * dt * b, dt * c0, z)
-    if psi is not None:
+    if problem.z_before is not None:
+        # dt k_rate^2 (z[0] - z_before)^2, the step from the height sent.
+        before = MM * problem.z_before
+        prog.AddQuadraticCost(
+            [[2 * dt * k_rate**2]],
+            [-2 * dt * k_rate**2 * before],
+            dt * k_rate**2 * before**2,
+            z[:1],
+            is_convex=True,
+        )
+    if psi is not None and problem.fixed_psi is None:
         limit = c.max_psi_rate * dt
         sign = np.ones(n) if problem.sign is None else problem.sign
         turn = np.zeros(n - 1) if problem.turn is None else problem.turn
@@ -126,7 +140,7 @@ def build_linear_part(problem: StrokeProblem) -> OcpProgram:
             dt * k_psi**2 * turn**2,
             psi,
         )
-    else:
+    elif psi is None:
         # gamma = 0: W = c_alpha d, linear, so its cost is quadratic too.
         c_alpha = problem.width_per_depth[0]
         k = c_alpha / MM / c.width_tolerance
