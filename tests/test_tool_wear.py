@@ -96,6 +96,23 @@ def test_no_force_no_wear():
     assert dut.GetOutputPort("tip_depth").Eval(context)[0] == 1.8e-3
 
 
+def test_an_estimator_sums_a_measured_force_as_read():
+    # A sensor's zero-mean noise about a light press: clipped at 0 it
+    # wears the tip, summed as read it averages away. Forces -0.5 N then
+    # +0.7 N over 1 mm each: 1e-3 / N * 0.2 N * 1 mm = 0.2 um.
+    depths = {}
+    for clip in (True, False):
+        dut, context = make(clip_force=clip)
+        for k, force in enumerate([-0.5, 0.7, 0.0]):
+            fix(dut, context, force, [k * 1e-3, 0.0, 0.0])
+            step(dut, context)
+        depths[clip] = dut.GetOutputPort("tip_depth").Eval(context)[0]
+    assert depths[False] == pytest.approx(1.8e-3 + 0.2e-6, rel=1e-12)
+    assert depths[True] == pytest.approx(1.8e-3 + 0.7e-6, rel=1e-12)
+    with pytest.raises(InputError, match="clip_force=False .* linear"):
+        make(clip_force=False, wear_law=WearLawConfig(force_exponent=2.0))
+
+
 @pytest.mark.parametrize(
     "height, worn", [(-1e-3, True), (1.9e-3, True), (2.1e-3, False)]
 )

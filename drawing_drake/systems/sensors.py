@@ -303,8 +303,9 @@ class MeasuredTip(LeafSystem):
 
 
 #: The tip estimator's force is low-passed with this time constant (s): a
-#: UR5e's 1.75 N of noise at 500 Hz falls to about 0.4 N, so that clipping
-#: the force at 0 adds little bias; 0.5 mm of travel at 25 mm/s.
+#: UR5e's 1.75 N of noise at 500 Hz falls to about 0.4 N; 0.5 mm of travel
+#: at 25 mm/s. The estimator sums it as read, unclipped (``ToolWear``'s
+#: ``clip_force``).
 ESTIMATOR_FORCE_TIME_CONSTANT = 0.02
 
 
@@ -313,8 +314,9 @@ def add_tip_estimator(builder, scenario, X_BP, pose, tcp_force) -> None:
     ``pose``'s ``tcp_pose`` output and the ``tcp_force`` port (both in B).
 
     The measured normal force is low-passed
-    (``ESTIMATOR_FORCE_TIME_CONSTANT``) and wears the estimate only while
-    the tip is at the planner's surface (``ToolWear``'s ``surface``).
+    (``ESTIMATOR_FORCE_TIME_CONSTANT``) and wears the estimate, as read
+    (unclipped: zero-mean noise adds no wear), only while the tip is at
+    the planner's surface (``ToolWear``'s ``surface``).
     """
     measured = builder.AddNamedSystem("measured_tip", MeasuredTip(X_BP))
     builder.Connect(
@@ -328,6 +330,7 @@ def add_tip_estimator(builder, scenario, X_BP, pose, tcp_force) -> None:
             scenario.planning_model.K_d,
             scenario.simulation.wear_period,
             surface=scenario.surface_map,
+            clip_force=False,
         ),
     )
     smoothed = builder.AddNamedSystem(

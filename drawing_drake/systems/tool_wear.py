@@ -70,6 +70,11 @@ class ToolWear(LeafSystem):
         bias off the paper (1.75 N and up to 4 N on a UR5e) wear nothing.
         None (the world's own tip, whose force is the true contact's) for
         no gate.
+      clip_force: read a negative force as none (the world's tip). An
+        estimator of the paper's linear law sums a measured force as read
+        (``clip_force=False``): clipping a sensor's zero-mean noise adds
+        wear (0.08 N at a 0.2 N press under the UR5e's low-passed 0.4 N,
+        3-4 um of d over the paper's first leg).
     """
 
     def __init__(
@@ -83,6 +88,7 @@ class ToolWear(LeafSystem):
         width_law: str = "paper",
         surface=None,
         contact_margin: float = 2e-3,
+        clip_force: bool = True,
     ):
         super().__init__()
         validate_tool(tool_config)
@@ -113,6 +119,16 @@ class ToolWear(LeafSystem):
 
         self._surface = surface
         self._contact_margin = contact_margin
+        linear = (
+            wear_law.force_exponent == 1.0 and wear_law.speed_coefficient == 0
+        )
+        if not clip_force and not linear:
+            raise InputError(
+                "clip_force=False sums a measured force as read, which only "
+                "the paper's linear wear law allows; this wear law is "
+                f"{wear_law}."
+            )
+        self._clip = clip_force
         self._force_port = self.DeclareVectorInputPort("contact_force", 1)
         self._position_port = self.DeclareVectorInputPort("tip_position", 3)
         self._psi_port = self.DeclareVectorInputPort("psi", 1)
@@ -150,12 +166,18 @@ class ToolWear(LeafSystem):
         )
         depth = self._depth(context)
         x, y, z = self._position_port.Eval(context).tolist()
-        force = max(self._force_port.Eval(context).item(0), 0.0)
+        force = self._force_port.Eval(context).item(0)
+        if self._clip:
+            force = max(force, 0.0)
         if self._surface is not None and z > (
             float(self._surface.height(x, y)) + self._contact_margin
         ):
             force = 0.0
-        if has_previous:
+        if has_previous and not self._clip:
+            # The paper's law on the force as read; d stays >= 0.
+            distance = math.hypot(x - old_x, y - old_y)
+            depth = max(depth + self._K_d * old_force * distance, 0.0)
+        elif has_previous:
             distance = math.hypot(x - old_x, y - old_y)
             law = self._wear_law
             depth = tool.wear_step(
