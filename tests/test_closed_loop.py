@@ -19,13 +19,16 @@ from drawing_drake.run.loop import make_replanner
 from drawing_drake.scenario import LoadScenario
 from drawing_drake.servo import command_feedforward
 from drawing_drake.stroke import line_stroke
-from drawing_drake.systems.stroke_replanner import (
+from drawing_drake.systems.closed_loop_config import (
     ClosedLoopConfig,
-    StrokeReplanner,
+    validate_closed_loop,
+)
+from drawing_drake.systems.stroke_replanner import StrokeReplanner
+from drawing_drake.systems.surface_estimate import (
     corrected_map,
     correction_height,
+    correction_sd,
     kalman_step,
-    validate_closed_loop,
 )
 from tests.helpers import FAST, GAMMA50
 
@@ -119,6 +122,31 @@ def test_the_replanner_replans_at_its_samples_and_commands_the_new_plan(
     assert _tip_z_in_P(scenario, q) == pytest.approx(commanded.z[i], abs=1e-9)
 
 
+@pytest.mark.parametrize("confidence", [0.0, 1e3])
+def test_the_tip_is_lifted_only_as_far_as_the_estimate_is_sure_of(
+    stroke, confidence
+):
+    # Pressing 1 N harder than planned reads as paper 0.6 mm higher: the
+    # loop lifts the tip. Sure of nothing (kappa huge), it never lifts it
+    # above the open-loop plan; with kappa = 0 it follows the estimate.
+    scenario, reference, plan = stroke
+    trajectory = plan_to_joint_trajectory(plan, arm_layout(scenario))
+    config = ClosedLoopConfig(
+        replan_every=5, settle_time=0.04, contact_confidence=confidence
+    )
+    dut = make_replanner(scenario, plan, reference, trajectory, config)
+    simulator = Simulator(dut)
+    context = simulator.get_mutable_context()
+    _pressing(dut, context, scenario, float(np.mean(plan.force)) + 1.0)
+    simulator.AdvanceTo(trajectory.draw_time + (len(plan) - 1) * trajectory.dt)
+    commanded = dut.commanded_plan(context)
+    assert dut.correction(context)[0] > 2e-4
+    if confidence:
+        assert np.all(commanded.z <= plan.z + 1e-12)
+    else:
+        assert np.all(commanded.z[20:] > plan.z[20:] + 1e-5)
+
+
 def test_without_replans_the_replanner_commands_the_open_loop_joints(stroke):
     # The same commands as the open-loop run's TrajectorySource, a first-
     # order hold of the trajectory: here at every sample and midway.
@@ -184,6 +212,31 @@ def test_the_corrected_map_adds_the_plane():
     np.testing.assert_allclose(moved.height(x, y), expected, atol=1e-15)
 
 
+def test_the_corrections_sd_is_that_of_planes_drawn_from_its_covariance():
+    rng = np.random.default_rng(3)
+    covariance = np.array(
+        [[4e-8, 1e-7, -2e-8], [1e-7, 1e-5, 0.0], [-2e-8, 0.0, 4e-6]]
+    )
+    origin = (0.05, 0.1)
+    x, y = np.array([0.05, 0.08, 0.1]), np.array([0.1, 0.1, 0.06])
+    planes = rng.multivariate_normal(np.zeros(3), covariance, 200_000)
+    heights = np.stack(
+        [correction_height(p, origin, x, y) for p in planes[:2000]]
+    )
+    sampled = np.std(
+        planes[:, :1]
+        + planes[:, 1:2] * (x - origin[0])
+        + planes[:, 2:] * (y - origin[1]),
+        axis=0,
+    )
+    np.testing.assert_allclose(
+        heights[0], correction_height(planes[0], origin, x, y)
+    )
+    np.testing.assert_allclose(
+        correction_sd(covariance, origin, x, y), sampled, rtol=0.01
+    )
+
+
 def test_a_bad_closed_loop_setting_is_named():
     with pytest.raises(InputError, match=r"closed_loop.horizon = 3: must be"):
         validate_closed_loop(ClosedLoopConfig(replan_every=5, horizon=3))
@@ -195,7 +248,9 @@ def test_a_bad_closed_loop_setting_is_named():
 def test_closing_the_loop_takes_up_a_paper_standing_higher_than_the_map():
     # The world's paper stands 0.25-0.45 mm above the planner's flat map
     # along the line (a steep tilt about x = 0.025): open loop the force
-    # overshoots the plan; closed loop the force error is under half.
+    # overshoots the plan by 0.94 N RMS; closed loop, allowed to depart
+    # from the plan at 2 mm/s (the default's 0.5 mm/s takes most of this
+    # 0.8 s line to get there), the force error is a quarter of it.
     higher = (
         "world: {effects: {surface_height: {slope: [0.01, 0.0], "
         "origin: [0.025, 0.075]}}}"
@@ -205,13 +260,14 @@ def test_closing_the_loop_takes_up_a_paper_standing_higher_than_the_map():
     reference = line_stroke(length=0.02, width=0.9e-3)
     plan = _plan(reference, scenario)
     errors = {}
-    for mode, closed in (("open", None), ("closed", ClosedLoopConfig())):
+    closed_loop = ClosedLoopConfig(z_rate=2e-3)
+    for mode, closed in (("open", None), ("closed", closed_loop)):
         run = draw_stroke(scenario, plan, reference, closed_loop=closed)
         settled = slice(40, None)
         error = run.true_force[settled] - plan.force[settled]
         errors[mode] = float(np.sqrt(np.mean(error**2)))
     assert errors["open"] > 0.3
-    assert errors["closed"] < 0.5 * errors["open"]
+    assert errors["closed"] < 0.25 * errors["open"]
 
 
 def test_the_closed_loop_experiment_refuses_another_protocol(tmp_path, capsys):

@@ -30,7 +30,7 @@ from drawing_drake.plots import new_figure, save_figure
 from drawing_drake.run import calibrate_camera
 from drawing_drake.scenario import LoadScenario, Ur5eRtdeDriver
 from drawing_drake.stroke import paper_stroke
-from drawing_drake.systems.stroke_replanner import ClosedLoopConfig
+from drawing_drake.systems.closed_loop_config import ClosedLoopConfig
 
 #: The unmodelled table tilt, dz/dx in P (0.3 %).
 TILT = "world: {effects: {surface_height: {slope: [0.003, 0.0]}}}"

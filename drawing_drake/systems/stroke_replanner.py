@@ -3,14 +3,21 @@
 The paper plans once and draws open loop. This system closes the loop
 inside one stroke: it estimates, from the measured force against the
 commanded penetration, where the paper really is for the planning model
-(a plane ``h(x, y)`` added to the surface map: it takes up a surface tilt
-the map lacks and, at the stroke's force, a wrong theta or theta0), and
-every ``replan_every`` plan samples re-plans the next ``horizon`` samples
-from the estimated tip (``tool.tip_state_estimated``) on the corrected
-surface, warm-started from the plan it holds. Beyond the horizon the held
-plan moves with the correction. It commands joint positions, computed by
-IK one sample ahead, so the same diagram drives the simulated station and
-the hardware one (servoJ takes joint positions).
+(a plane ``h(x, y)`` added to the surface map, ``surface_estimate``: it
+takes up a surface tilt the map lacks and, at the stroke's force, a wrong
+theta or theta0), and every ``replan_every`` plan samples re-plans the
+rest of the stroke (or the next ``horizon`` samples) from the estimated
+tip (``tool.tip_state_estimated``) on the corrected surface, warm-started
+from the plan it holds. A re-plan solves the plan's problem for what is
+left: with the lean held (the default) psi stays the one sent and z alone
+is planned, from the height last sent (``plan_stroke``'s ``hold_psi``,
+``z_before``: on an unchanged model it returns the plan's tail), pulled
+to the open-loop plan's force sample by sample (``force_tolerance``).
+What is sent departs from the open-loop plan slowly (``z_rate``) and
+lifts the tip above it only as far as the estimate is sure of
+(``contact_confidence``). It commands joint positions, computed
+by IK one sample ahead, so the same diagram drives the simulated station
+and the hardware one (servoJ takes joint positions).
 """
 
 import dataclasses as dc
@@ -30,85 +37,17 @@ from drawing_drake.planning.ocp_problem import PlanningError
 from drawing_drake.planning.plan import Plan, plan_from_states
 from drawing_drake.planning.surface_map import SurfaceMap
 from drawing_drake.stroke import ReferenceStroke
+from drawing_drake.systems.closed_loop_config import (
+    ClosedLoopConfig,
+    validate_closed_loop,
+)
+from drawing_drake.systems.surface_estimate import (
+    corrected_map,
+    correction_height,
+    correction_sd,
+    kalman_step,
+)
 from drawing_drake.systems.witness import witness_free
-
-
-@dc.dataclass(kw_only=True)
-class ClosedLoopConfig:
-    """How the stroke is re-planned while it is drawn."""
-
-    # Re-plan every this many plan samples (k, >= 1).
-    replan_every: int = 5
-    # Samples re-planned each time (H, >= 2, > replan_every); 0 re-plans the
-    # whole remaining stroke.
-    horizon: int = 10
-    # planner.max_iterations per re-plan (warm-started): the IPM stops
-    # after 50 times it.
-    iterations: int = 1
-    # The window's force tolerance sigma_F (N) about its nominal, the held
-    # plan's force (the whole-stroke plan chose it for the wear ahead,
-    # which a window cannot see); None: planner.force_tolerance. 0.2 N held
-    # the force closer but drew V = 4.7 mm where the planner's 2 N drew 3.3
-    # (K_d right, as first written: docs/decisions.md).
-    force_tolerance: float | None = None
-    # White noise SD of one normal-force sample (N); the UR5e's own: 1.75.
-    force_noise: float = 1.75
-    # Period of the surface estimate's updates (s): the force sensor's.
-    estimate_period: float = 0.002
-    # The estimate starts this long (s) after the stroke's first sample,
-    # past the touch-down's transient (it reads 0.5-1 mm high for 40 ms).
-    settle_time: float = 0.08
-    # Prior SDs of the correction's offset (m) and slopes (dimensionless).
-    offset_prior: float = 0.5e-3
-    slope_prior: float = 0.01
-    # Random walk of the offset (m / sqrt(s)): the sensor's drift, read as
-    # height (0.05 N/sqrt(s) over 2000 N/m).
-    offset_drift: float = 2.5e-5
-    # Largest correction (m) anywhere on the stroke; beyond it, clipped.
-    max_correction: float = 1.0e-3
-    # Fastest change (m/s, rad/s) of the commanded z's and lean heading's
-    # departure from the open-loop plan; 0 holds the plan's heading (the
-    # default: a window re-planned psi on the paper's stroke at gamma = 50
-    # deg drew V = 16.8 mm where the held heading drew 5.3 mm, as first
-    # written: docs/decisions.md).
-    z_rate: float = 0.005
-    heading_rate: float = 0.0
-
-
-def validate_closed_loop(config: ClosedLoopConfig) -> None:
-    """Raise InputError naming the first field out of range."""
-    checks = (
-        ("replan_every", config.replan_every, "an integer >= 1", None),
-        ("horizon", config.horizon, "0 or an integer > replan_every", None),
-        ("iterations", config.iterations, "an integer >= 1", None),
-        ("force_noise", config.force_noise, "> 0", "N"),
-        ("estimate_period", config.estimate_period, "> 0", "s"),
-        ("settle_time", config.settle_time, ">= 0", "s"),
-        ("offset_prior", config.offset_prior, "> 0", "m"),
-        ("slope_prior", config.slope_prior, "> 0", ""),
-        ("offset_drift", config.offset_drift, ">= 0", "m/sqrt(s)"),
-        ("max_correction", config.max_correction, "> 0", "m"),
-        ("z_rate", config.z_rate, "> 0", "m/s"),
-        ("heading_rate", config.heading_rate, ">= 0", "rad/s"),
-    )
-    if config.force_tolerance is not None:
-        checks += (("force_tolerance", config.force_tolerance, "> 0", "N"),)
-    for name, value, valid, unit in checks:
-        if unit is None:
-            ok = isinstance(value, int) and not isinstance(value, bool)
-            if name == "horizon":
-                ok = ok and (value == 0 or value > config.replan_every)
-                ok = ok and value != 1
-            else:
-                ok = ok and value >= 1
-        else:
-            ok = isinstance(value, int | float) and math.isfinite(value)
-            ok = ok and (value >= 0 if valid == ">= 0" else value > 0)
-        if not ok:
-            unit_text = f" {unit}" if unit else ""
-            raise InputError(
-                f"closed_loop.{name} = {value!r}{unit_text}: must be {valid}."
-            )
 
 
 @dc.dataclass(frozen=True)
@@ -140,47 +79,6 @@ class _Held:
     q: np.ndarray  # (M, 6) joint commands of the whole run (rad)
     dirty_from: int  # first run sample whose joints must be recomputed
     replans: tuple  # Replan records
-
-
-def correction_height(correction, origin, x, y):
-    """h(x, y) = c0 + c1 (x - x0) + c2 (y - y0) (m) of a correction."""
-    c0, c1, c2 = correction
-    return (
-        c0 + c1 * (np.asarray(x) - origin[0]) + c2 * (np.asarray(y) - origin[1])
-    )
-
-
-def corrected_map(surface: SurfaceMap, correction, origin) -> SurfaceMap:
-    """``surface`` plus the plane ``correction`` about ``origin`` (P, m)."""
-    c0, c1, c2 = (float(v) for v in correction)
-    x0, y0 = surface.origin
-    coefficients = [list(row) for row in surface.coefficients]
-    while len(coefficients) < 2:
-        coefficients.append([])
-    for row in coefficients[:1]:
-        while len(row) < 2:
-            row.append(0.0)
-    while len(coefficients[1]) < 1:
-        coefficients[1].append(0.0)
-    constant = c0 + c1 * (x0 - origin[0]) + c2 * (y0 - origin[1])
-    coefficients[0][0] += constant
-    coefficients[0][1] += c2
-    coefficients[1][0] += c1
-    return SurfaceMap(coefficients=coefficients, origin=list(surface.origin))
-
-
-def kalman_step(mean, covariance, regressor, measurement, noise, drift):
-    """One Kalman update of a correction (``mean`` (3,), ``covariance``
-    (3, 3)) by a ``measurement`` (m) of ``regressor @ mean`` with SD
-    ``noise`` (m), after a random walk of SD ``drift`` (m) on the offset."""
-    P = covariance.copy()
-    P[0, 0] += drift**2
-    h = np.asarray(regressor, float)
-    s = float(h @ P @ h) + noise**2
-    gain = P @ h / s
-    mean = mean + gain * (measurement - float(h @ mean))
-    P = P - np.outer(gain, h @ P)
-    return mean, 0.5 * (P + P.T)
 
 
 @witness_free
@@ -263,12 +161,15 @@ class StrokeReplanner(LeafSystem):
         self._X_PB = X_BP.inverse()
         self._normal_B = X_BP.rotation().matrix()[:, 2]
         self._feedforward = float(feedforward)
+        # Whether the re-plans turn the lean (else psi is held).
+        self._turns = layout.gamma != 0 and config.heading_rate > 0
         self._dt = trajectory.dt
         self._start = trajectory.draw_start
         self._origin = (float(plan.x[0]), float(plan.y[0]))
         held_heading = _headings(plan, layout.gamma)
         # The open-loop plan, which the sent plan departs from gradually.
         self._open = (plan.z.copy(), plan.psi.copy(), held_heading)
+        self._open_force = plan.force.copy()
         held = _Held(
             z=plan.z.copy(),
             psi=plan.psi.copy(),
@@ -398,14 +299,14 @@ class StrokeReplanner(LeafSystem):
         ref = self._reference
         correction = self._clipped(self.correction(context))
         shift = correction_height(
-            correction, self._origin, ref.x[s:], ref.y[s:]
+            correction, self._origin, ref.x[i:], ref.y[i:]
         ) - correction_height(
-            held.tail_correction, self._origin, ref.x[s:], ref.y[s:]
+            held.tail_correction, self._origin, ref.x[i:], ref.y[i:]
         )
         # Targets: the held plan moved with the correction, the window's
         # solution over it; what is sent ramps towards them (``_ramp``).
         z = held.z.copy()
-        z[s:] += shift
+        z[s:] += shift[1:]
         psi = held.psi.copy()
         force, d, width = held.force.copy(), held.d.copy(), held.width.copy()
         depth = float(self._tip_port.Eval(context)[0])
@@ -419,6 +320,7 @@ class StrokeReplanner(LeafSystem):
                 window.t, window.x, window.y, z[s:e], psi[s:e],
                 force[s:e], d[s:e], width[s:e],
             )  # fmt: skip
+            planner = self._planner
             try:
                 result = plan_stroke(
                     window,
@@ -428,16 +330,30 @@ class StrokeReplanner(LeafSystem):
                         self._surface, correction, self._origin
                     ),
                     config=dc.replace(
-                        self._planner,
-                        nominal_force=float(np.mean(force[s:e])),
+                        planner,
                         force_tolerance=(
-                            self._planner.force_tolerance
+                            planner.force_tolerance
                             if config.force_tolerance is None
                             else config.force_tolerance
                         ),
                     ),
                     warm_start=warm,
                     log_unreachable=False,
+                    # A window short of the stroke's end is pulled to the
+                    # open-loop plan's force, sample by sample: that plan
+                    # chose it for the wear beyond the window.
+                    nominal_force=None
+                    if e == n and config.force_tolerance is None
+                    else np.clip(
+                        self._open_force[s:e],
+                        planner.min_force,
+                        planner.max_force,
+                    ),
+                    # A held lean: z is planned for the psi that is sent.
+                    hold_psi=not self._turns,
+                    # From the height last sent, moved with the
+                    # correction: the force it pressed with.
+                    z_before=float(held.z[i] + shift[0]),
                 )
             except PlanningError as error:
                 status = f"kept the held plan: {error}"
@@ -450,6 +366,7 @@ class StrokeReplanner(LeafSystem):
                 d[s:e] = result.plan.d
                 width[s:e] = result.plan.width
                 status = str(result.stats["status"])
+        z[s:] = self._in_contact(context, correction, s, z[s:])
         z, psi, heading = self._ramp(held, s, z, psi)
         record = Replan(
             sample=i,
@@ -491,7 +408,7 @@ class StrokeReplanner(LeafSystem):
             open_z[s - 1 :],
         )
         sent_psi, heading = held.psi.copy(), held.heading.copy()
-        if self._layout.gamma != 0 and config.heading_rate > 0:
+        if self._turns:
             turn = _rate_limited(
                 psi[s:] - open_psi[s:],
                 held.psi[s - 1] - open_psi[s - 1],
@@ -502,6 +419,26 @@ class StrokeReplanner(LeafSystem):
             sent_psi[s:] = open_psi[s:] + turn
             heading[s:] = open_heading[s:] + turn
         return sent_z, sent_psi, heading
+
+    def _in_contact(self, context, correction, s, z) -> np.ndarray:
+        """Targets ``z`` (m, samples s on) no higher than the open-loop
+        plan's or the paper's lower confidence bound (the corrected map
+        less ``contact_confidence`` SDs of the estimate), whichever is
+        higher: the loop lifts the tip only as far as it is sure of."""
+        ref = self._reference
+        x, y = ref.x[s:], ref.y[s:]
+        covariance = (
+            context.get_discrete_state(self._estimate_index)
+            .value()[3:]
+            .reshape(3, 3)
+        )
+        sd = correction_sd(covariance, self._origin, x, y)
+        lowest = (
+            self._surface.height(x, y)
+            + correction_height(correction, self._origin, x, y)
+            - self._config.contact_confidence * sd
+        )
+        return np.minimum(z, np.maximum(lowest, self._open[0][s:]))
 
     def _clipped(self, correction) -> np.ndarray:
         """The correction, scaled so |h| <= max_correction on the stroke."""
