@@ -25,6 +25,7 @@ from drawing_drake.systems.closed_loop_config import (
 )
 from drawing_drake.systems.stroke_replanner import StrokeReplanner
 from drawing_drake.systems.surface_estimate import (
+    SurfaceEstimate,
     corrected_map,
     correction_height,
     correction_sd,
@@ -145,6 +146,55 @@ def test_the_tip_is_lifted_only_as_far_as_the_estimate_is_sure_of(
         assert np.all(commanded.z <= plan.z + 1e-12)
     else:
         assert np.all(commanded.z[20:] > plan.z[20:] + 1e-5)
+
+
+def test_a_stroke_can_start_from_an_earlier_strokes_estimate(stroke):
+    scenario, reference, plan = stroke
+    trajectory = plan_to_joint_trajectory(plan, arm_layout(scenario))
+    prior = SurfaceEstimate(
+        mean=(1e-4, 2e-3, -1e-3),
+        covariance=tuple(map(tuple, np.diag([4e-10, 1e-6, 1e-6]))),
+    )
+    dut = make_replanner(
+        scenario, plan, reference, trajectory, ClosedLoopConfig(prior=prior)
+    )
+    context = dut.CreateDefaultContext()
+    np.testing.assert_array_equal(
+        dut.GetOutputPort("surface_correction").Eval(context), prior.mean
+    )
+    assert dut.estimate(context) == prior
+
+
+@pytest.mark.slow
+def test_closed_loop_learning_carries_the_plane_and_leaves_the_force_map(
+    monkeypatch,
+):
+    # Each stroke after the first starts from the plane the one before
+    # estimated (Run.surface_estimate); theta and theta0 are not refitted.
+    import drawing_drake.learning.iterate as iterate
+
+    calls = []
+    draw = iterate.draw_stroke
+
+    def drawing(*args, closed_loop=None, **kwargs):
+        run = draw(*args, closed_loop=closed_loop, **kwargs)
+        calls.append((closed_loop, run.surface_estimate))
+        return run
+
+    monkeypatch.setattr(iterate, "draw_stroke", drawing)
+    scenario = LoadScenario(filename=GAMMA50, scenario_text=FAST)
+    records = iterate.learn_iteratively(
+        scenario,
+        line_stroke(length=0.012, width=0.9e-3),
+        2,
+        closed_loop=ClosedLoopConfig(),
+    )
+    (first, estimate), (second, _) = calls
+    assert first.prior is None
+    assert second.prior == estimate
+    assert estimate.mean[0] != 0.0
+    assert [r.theta for r in records] == [scenario.planning_model.theta] * 2
+    assert records[0].K_d != scenario.planning_model.K_d
 
 
 def test_without_replans_the_replanner_commands_the_open_loop_joints(stroke):

@@ -3,7 +3,9 @@
 Iteration j plans the reference with the current estimates (warm-started
 from the last plan), draws it on the station, measures its widths in the
 photograph, and refits the force map (theta, theta0) from every force
-sample so far and the wear K_d from every stroke so far. Only measured
+sample so far and the wear K_d from every stroke so far. Closed loop the
+force map is the loop's: each stroke starts from the plane the last one
+estimated, and theta and theta0 are not refitted. Only measured
 ports and images are read; the world's truth never is.
 
 The force samples fitted are those pressing by the measured pose
@@ -119,7 +121,10 @@ def learn_iteratively(
       out_dir: where to write each iteration's run log (iteration_NN), or
         None.
       closed_loop: a ``ClosedLoopConfig``: each stroke is re-planned while
-        it is drawn (``systems.stroke_replanner``); None draws open loop.
+        it is drawn (``systems.stroke_replanner``), starting from the last
+        stroke's estimate of the surface plane, and the force map is left
+        to it (theta, theta0 stay; the wear is learned); None draws open
+        loop.
       correct_d0: fit the sharpened depth d0 with K_d and plan from it
         (with ``resharpen`` only: a carried tip starts elsewhere).
       keep_photos: iteration numbers whose photograph the records keep.
@@ -139,6 +144,7 @@ def learn_iteratively(
     strokes, systematics = [], []
     plan = None
     carried = None
+    estimate = None
     warned = set()
     records = []
     span = 1.5 * 2 * float(np.max(reference.width))
@@ -179,9 +185,12 @@ def learn_iteratively(
             this = carry_wear(this, carried)
         else:
             sharpen_world(this, sharpened_depth)
+        stroke_loop = closed_loop
+        if closed_loop is not None and estimate is not None:
+            stroke_loop = dc.replace(closed_loop, prior=estimate)
         try:
             run = draw_stroke(
-                this, plan, reference, iteration=j, closed_loop=closed_loop
+                this, plan, reference, iteration=j, closed_loop=stroke_loop
             )
         except RunStopped as stop:
             # What the robot drew before it stopped is the user's data.
@@ -196,7 +205,13 @@ def learn_iteratively(
         force_fit = fit_force(depth, np.concatenate(force), contact=depth > 0)
         theta, theta0 = (float(v) for v in force_fit.values)
         spread = float(force_fit.intervals[0])
-        if theta >= 0:
+        if closed_loop is not None:
+            # The loop reads the force map during the stroke and the next
+            # stroke starts from its plane: refitting theta too would take
+            # up the same error twice, and the loop's heights follow the
+            # surface the map lacks, which biases the fit.
+            estimate = run.surface_estimate
+        elif theta >= 0:
             _log.warning(
                 "iteration %d: the force fit gave theta = %.4g N/m >= 0 "
                 "(nonphysical); keeping theta = %.4g.",

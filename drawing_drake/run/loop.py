@@ -208,11 +208,12 @@ def draw_stroke(
     widths = run_diagram.measurement.GetOutputPort("widths").Eval(
         run_diagram.measurement.GetMyContextFromRoot(context)
     )
-    replans = []
+    replans, estimate = [], None
     if replanner is not None:
         replanner_context = replanner.GetMyContextFromRoot(context)
         plan = replanner.commanded_plan(replanner_context)
         replans = replanner.replans(replanner_context)
+        estimate = replanner.estimate(replanner_context)
     done = _first(plan, reached)
     ref = _first(reference, reached)
     if stopped:
@@ -253,6 +254,7 @@ def draw_stroke(
         simulated_time=float(checkpoints[-1]),
         draw_wall_time=marks.get("last", wall_time) - marks.get("first", 0.0),
         replans=replans,
+        surface_estimate=estimate,
     )
     return _stopped(run, keep_stopped, notes) if stopped else run
 

@@ -30,6 +30,8 @@ class Run:
       draw_wall_time: seconds the drawing (first to last plan sample) took.
       replans: a closed-loop run's ``stroke_replanner.Replan`` records
         (empty open loop).
+      surface_estimate: a closed-loop run's estimate of the plane at its
+        end (``surface_estimate.SurfaceEstimate``), None open loop.
     """
 
     log: RunLog | None
@@ -50,6 +52,7 @@ class Run:
     simulated_time: float = 0.0
     draw_wall_time: float = 0.0
     replans: list = dc.field(default_factory=list)
+    surface_estimate: object = None
 
 
 class RunStopped(InputError):

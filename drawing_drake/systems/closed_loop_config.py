@@ -16,13 +16,14 @@ class ClosedLoopConfig:
 
     # Re-plan every this many plan samples (k, >= 1).
     replan_every: int = 5
-    # Samples re-planned each time (H, >= 2, > replan_every); 0 (default)
-    # re-plans the rest of the stroke: the plan's own problem, whose tail
-    # it reproduces. A window short of the end is pulled to the open-loop
-    # plan's force, sample by sample, and its cost, cut at the window,
-    # is not the plan's: at H = 10 it drew V = 3.00 mm against 2.67 mm
-    # for the rest (docs/planning.md).
-    horizon: int = 0
+    # Samples re-planned each time (H, >= 2, > replan_every); 0 re-plans
+    # the rest of the stroke. Pulled to the plan's force (force_tolerance)
+    # a 10-sample window draws what the rest of the stroke does (V 2.34
+    # mm over 4 seeds either way) and re-plans in 3.3-5.6 ms median, 10-16
+    # ms worst, against 4.6-6.7 and 20-69 ms for the rest. The plan's own
+    # pull, cut at a window, is not the plan's cost: it flattened the
+    # force into a staircase.
+    horizon: int = 10
     # planner.max_iterations per re-plan (warm-started): the IPM stops
     # after 50 times it.
     iterations: int = 1
@@ -30,11 +31,11 @@ class ClosedLoopConfig:
     # sample by sample; None: the rest of the stroke is pulled as the plan
     # was (planner.nominal_force, planner.force_tolerance), a window to the
     # plan's force with planner.force_tolerance. With the lean held the
-    # width moves only with the wear, and the plan chose its force for
-    # the wear ahead: tracking it drew a truer line (0.55 mm of width
-    # error against 0.74 mm for the plan's own pull, 0.65 mm open loop),
-    # while re-optimising the wear from the estimated tip only chased the
-    # sensor's noise in it (2 um RMS by mid-stroke).
+    # width moves only with the wear, and the plan chose its force for the
+    # wear ahead: tracking it drew a truer line (0.55 mm of drawn width
+    # error over 4 seeds, against 0.74 mm re-optimising the wear from the
+    # estimated tip, which chases the sensor's noise in it, and 0.65 mm
+    # open loop).
     force_tolerance: float | None = 0.03
     # White noise SD of one normal-force sample (N); the UR5e's own: 1.75.
     force_noise: float = 1.75
@@ -46,6 +47,9 @@ class ClosedLoopConfig:
     # Prior SDs of the correction's offset (m) and slopes (dimensionless).
     offset_prior: float = 0.5e-3
     slope_prior: float = 0.01
+    # The prior itself, a ``SurfaceEstimate`` (a stroke before's, about
+    # this stroke's first point), instead of zero and the SDs above.
+    prior: object = None
     # Random walk of the offset (m / sqrt(s)): the sensor's drift, read as
     # height (0.05 N/sqrt(s) over 2000 N/m).
     offset_drift: float = 2.5e-5
@@ -54,16 +58,19 @@ class ClosedLoopConfig:
     # The tip is lifted above the open-loop plan only while it stays below
     # the estimated paper less this many of the estimate's SDs (kappa, >=
     # 0): early in a stroke under the UR5e's sensor the estimate is known
-    # to 0.1-0.2 mm and lifted the tip off the paper (V 4.1 mm in 2 of 4
-    # seeds with kappa = 0).
+    # to 0.1-0.2 mm: departing in 40 um steps (z_rate 5 mm/s) it lifted
+    # the tip off the paper in 2 of 4 seeds at kappa = 0 (V 4.1 mm). At
+    # 0.5 mm/s the least world force is 0.03 N without it, 0.03-0.06 N
+    # with it.
     contact_confidence: float = 2.0
     # Fastest change (m/s, rad/s) of the commanded z's and lean heading's
     # departure from the open-loop plan. A departure that moves in steps
     # shakes the tip: at 5 mm/s (40 um a sample) the drawn width rippled
-    # by 1.7-2.6 um RMS sample to sample, against 0.4 um open loop, and V
-    # was 2.63 mm; at 0.5 mm/s, 0.7 um and 2.30 mm (docs/planning.md).
-    # heading_rate 0 (default) holds the plan's lean: a re-planned psi
-    # turned it fast enough to throw the tip 0.5 mm sideways.
+    # by 2.6-3.0 um RMS sample to sample, against 0.4 um open loop, and V
+    # was 2.62 mm; at 0.5 mm/s 0.6-0.7 um and 2.34 mm (4 seeds). A larger
+    # error is taken up more slowly: 0.3 mm takes 0.6 s. heading_rate 0
+    # (default) holds the plan's lean: a re-planned psi turned it fast
+    # enough to throw the tip 0.5 mm sideways.
     z_rate: float = 0.5e-3
     heading_rate: float = 0.0
 

@@ -42,6 +42,7 @@ from drawing_drake.systems.closed_loop_config import (
     validate_closed_loop,
 )
 from drawing_drake.systems.surface_estimate import (
+    SurfaceEstimate,
     corrected_map,
     correction_height,
     correction_sd,
@@ -185,9 +186,16 @@ class StrokeReplanner(LeafSystem):
         self._pose_port = self.DeclareVectorInputPort("tcp_pose_measured", 6)
         self._force_port = self.DeclareVectorInputPort("tcp_force_measured", 6)
         self._tip_port = self.DeclareVectorInputPort("tip_state_estimated", 3)
-        prior = np.diag([config.offset_prior**2] + [config.slope_prior**2] * 2)
+        if config.prior is None:
+            mean = np.zeros(3)
+            prior = np.diag(
+                [config.offset_prior**2] + [config.slope_prior**2] * 2
+            )
+        else:
+            mean = np.asarray(config.prior.mean, float)
+            prior = np.asarray(config.prior.covariance, float)
         self._estimate_index = self.DeclareDiscreteState(
-            np.concatenate([np.zeros(3), prior.ravel()])
+            np.concatenate([mean, prior.ravel()])
         )
         self._held_index = self.DeclareAbstractState(AbstractValue.Make(held))
         self.DeclarePeriodicDiscreteUpdateEvent(
@@ -228,6 +236,14 @@ class StrokeReplanner(LeafSystem):
             ref.t, ref.x, ref.y, held.z, held.psi, held.force, held.d,
             np.maximum(held.width, 0.0),
         )  # fmt: skip
+
+    def estimate(self, context) -> SurfaceEstimate:
+        """The plane's estimate so far, mean and covariance."""
+        vector = context.get_discrete_state(self._estimate_index).value()
+        return SurfaceEstimate(
+            mean=tuple(vector[:3]),
+            covariance=tuple(map(tuple, vector[3:].reshape(3, 3))),
+        )
 
     def correction(self, context) -> np.ndarray:
         """[c0, c1, c2] (m, -, -); see the class docstring."""

@@ -8,9 +8,20 @@ are its pieces: the plane's height and standard deviation at points, and
 the surface map with the plane added.
 """
 
+import dataclasses as dc
+
 import numpy as np
 
 from drawing_drake.planning.surface_map import SurfaceMap
+
+
+@dc.dataclass(frozen=True)
+class SurfaceEstimate:
+    """The plane's estimate: ``mean`` [c0, c1, c2] (m, -, -) and its
+    ``covariance`` (3, 3), about the stroke's first point."""
+
+    mean: tuple
+    covariance: tuple
 
 
 def correction_height(correction, origin, x, y):
