@@ -360,13 +360,18 @@ def test_the_closed_loop_results_say_whether_the_goal_is_met(tmp_path):
         ("open", "0"): records([0.09, 0.08, 0.07]),
         ("closed", "0"): records([0.0701, 0.07, 0.07]),
     }
-    write_closed_loop_results(tmp_path, results)
+    write_closed_loop_results(
+        tmp_path, results, "planning_model: {K_d: 1.0e-3}"
+    )
     lines = (tmp_path / "closed_loop.csv").read_text().splitlines()
     assert lines[0] == HEADER
     assert len(lines) == 13
     closed = [line for line in lines if line.startswith("closed,50,1,")]
     assert closed[0].endswith(",2,0.003,0.004")
     summary = (tmp_path / "summary.md").read_text()
+    assert "Over the configurations: `planning_model: {K_d: 1.0e-3}`." in (
+        summary
+    )
     assert "gamma = 50 deg: closed-loop iteration 1 V = 2.90 mm" in summary
     assert "iteration 3 V = 3.00 mm: the goal (at least as good) is met" in (
         summary

@@ -109,12 +109,16 @@ def run_closed_loop_experiment(
         results = dict(
             run_all(_run, work, jobs=jobs, scheduler=scheduler, progress=False)
         )
-        write_closed_loop_results(staging, results)
+        write_closed_loop_results(staging, results, scenario_text)
     return results
 
 
-def write_closed_loop_results(staging: Path, results) -> None:
-    """``closed_loop.csv``, ``closed_loop.png`` and ``summary.md``."""
+def write_closed_loop_results(
+    staging: Path, results, scenario_text=None
+) -> None:
+    """``closed_loop.csv``, ``closed_loop.png`` and ``summary.md``; the
+    ``--scenario-text`` over the configurations, if any, is said in both
+    (it may change the estimates they state)."""
     lines = [HEADER]
     for (mode, gamma), records in results.items():
         for r in records:
@@ -127,11 +131,11 @@ def write_closed_loop_results(staging: Path, results) -> None:
                 f"{times.size},{median!r},{worst!r}"
             )
     atomic_write_text(staging / "closed_loop.csv", "\n".join(lines) + "\n")
-    _plot(staging / "closed_loop.png", results)
-    atomic_write_text(staging / "summary.md", summary(results))
+    _plot(staging / "closed_loop.png", results, scenario_text)
+    atomic_write_text(staging / "summary.md", summary(results, scenario_text))
 
 
-def _plot(path, results) -> None:
+def _plot(path, results, scenario_text=None) -> None:
     """V against iteration: one colour per gamma, closed loop solid, open
     loop dashed, and the goal (open loop's iteration 3) dotted."""
     figure = new_figure(figsize=(6, 4), dpi=120)
@@ -164,20 +168,26 @@ def _plot(path, results) -> None:
     axes.set_ylabel("V (mm)")
     axes.set_yscale("log")
     axes.xaxis.get_major_locator().set_params(integer=True)
-    axes.set_title("theta 20 % off, K_d 40 % low, table tilted 0.3 %")
+    title = "theta 20 % off, K_d 40 % low, table tilted 0.3 %"
+    if scenario_text:
+        title = f"table tilted 0.3 %, over it: {scenario_text}"
+    axes.set_title(title, fontsize="small" if scenario_text else None)
     axes.grid(True, which="both", alpha=0.3)
     axes.legend(fontsize="small")
     save_figure(figure, path)
 
 
-def summary(results) -> str:
+def summary(results, scenario_text=None) -> str:
     """The comparison in words: V per iteration, the goal, re-plan times."""
+    over = (
+        f" Over the configurations: `{scenario_text}`." if scenario_text else ""
+    )
     out = [
         "# Closed loop against open loop",
         "",
         "Wrong initial estimates: theta -1600 N/m (world -2000, 20 % off), "
         "K_d 0.6e-3 1/N (world 1e-3); the table tilted 0.3 % along P's x, "
-        "which the planner's flat surface map does not know.",
+        f"which the planner's flat surface map does not know.{over}",
         "",
         "| gamma (deg) | mode | V per iteration (mm) | force error per "
         "iteration (N, RMS) | re-plan median / worst (ms) |",
