@@ -7,6 +7,8 @@ paper's stroke at gamma = 50 deg, iteration 1, the UR5e's own sensor
 import dataclasses as dc
 import math
 
+import numpy as np
+
 from drawing_drake.errors import InputError
 
 
@@ -110,3 +112,25 @@ def validate_closed_loop(config: ClosedLoopConfig) -> None:
             raise InputError(
                 f"closed_loop.{name} = {value!r}{unit_text}: must be {valid}."
             )
+    if config.prior is not None:
+        _check_prior(config.prior)
+
+
+def _check_prior(prior) -> None:
+    """A prior's mean is 3 finite values, its covariance 3 x 3 symmetric
+    with no negative variance."""
+    try:
+        mean = np.asarray(prior.mean, float)
+        covariance = np.asarray(prior.covariance, float)
+    except (AttributeError, TypeError, ValueError):
+        mean = covariance = np.zeros(0)
+    ok = mean.shape == (3,) and covariance.shape == (3, 3)
+    ok = ok and bool(np.all(np.isfinite(mean)))
+    ok = ok and bool(np.all(np.isfinite(covariance)))
+    ok = ok and np.allclose(covariance, covariance.T)
+    ok = ok and bool(np.all(np.diag(covariance) >= 0))
+    if not ok:
+        raise InputError(
+            f"closed_loop.prior = {prior!r}: must be a SurfaceEstimate, a "
+            "mean of 3 finite values and a symmetric 3 x 3 covariance."
+        )
