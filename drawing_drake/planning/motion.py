@@ -84,6 +84,9 @@ class ArmLayout:
       return_to_start: end the run back at ``initial_position`` (a real
         arm, which the next run finds where this one left it; a simulated
         station starts every run afresh).
+      return_speed: the joint speed (rad/s) the return may reach (the
+        driver's ``max_joint_speed``): it takes as long as that needs, at
+        least ``motion.lift_off_time``.
     """
 
     X_BP: RigidTransform
@@ -92,6 +95,7 @@ class ArmLayout:
     initial_position: np.ndarray
     motion: object
     return_to_start: bool = False
+    return_speed: float = kinematics.VELOCITY_LIMIT
 
 
 def arm_layout(scenario) -> ArmLayout:
@@ -99,6 +103,7 @@ def arm_layout(scenario) -> ArmLayout:
     motion; a ``!Ur5eRtdeDriver`` scenario's run returns to its start."""
     from drawing_drake.scenario import Ur5eRtdeDriver
 
+    hardware = isinstance(scenario.driver, Ur5eRtdeDriver)
     X_WB = scenario.robot.X_WB.GetDeterministicValue()
     X_WP = scenario.paper.X_WP.GetDeterministicValue()
     holder = scenario.holder
@@ -112,7 +117,12 @@ def arm_layout(scenario) -> ArmLayout:
             scenario.robot.initial_position, dtype=float
         ),
         motion=scenario.motion,
-        return_to_start=isinstance(scenario.driver, Ur5eRtdeDriver),
+        return_to_start=hardware,
+        return_speed=(
+            scenario.driver.max_joint_speed
+            if hardware
+            else kinematics.VELOCITY_LIMIT
+        ),
     )
 
 
@@ -272,7 +282,9 @@ def plan_to_joint_trajectory(plan: Plan, layout: ArmLayout) -> JointTrajectory:
     _check_clear_of_paper(q_approach, layout, "the approach")
     parts = [q_approach, q_down, q_draw, q_up]
     if layout.return_to_start:
-        q_back = _joint_move(q_up[-1], q_start, approach, dt)[1:]
+        q_back = _joint_move(
+            q_up[-1], q_start, up, dt, speed=layout.return_speed
+        )[1:]
         _check_clear_of_paper(q_back, layout, "the return to the start")
         parts.append(q_back)
     q = np.vstack(parts)
@@ -288,11 +300,13 @@ def plan_to_joint_trajectory(plan: Plan, layout: ArmLayout) -> JointTrajectory:
     return trajectory
 
 
-def _joint_move(q0, q1, steps: int, dt: float) -> np.ndarray:
+def _joint_move(
+    q0, q1, steps: int, dt: float, speed=kinematics.VELOCITY_LIMIT
+) -> np.ndarray:
     """A quintic joint move from q0 to q1 over at least ``steps`` periods,
     with both ends: stretched until its peak speed (1.875 times its mean)
-    stays within the limit."""
-    limit = 0.95 * SPEED_MARGIN * kinematics.VELOCITY_LIMIT
+    stays within 95 % of ``speed`` (rad/s) and of the UR5e's margin."""
+    limit = 0.95 * min(SPEED_MARGIN * kinematics.VELOCITY_LIMIT, speed)
     needed = 1.875 * float(np.max(np.abs(q1 - q0))) / limit
     steps = max(steps, int(math.ceil(needed / dt)))
     return _smooth_joint_move(q0, q1, steps + 1)
