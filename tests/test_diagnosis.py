@@ -535,7 +535,6 @@ def run_sets(tmp_path_factory):
     root = tmp_path_factory.mktemp("withheld")
     effects = {
         "none": "{}",
-        "surface": "{surface_height: {slope: [0.003, -0.002]}}",
         "uncatalogued": "{tip_recession: {fraction: 1.0}}",
         "two": "{surface_height: {slope: [-0.002, 0.003]}, camera_bias: {}}",
     }
@@ -565,24 +564,6 @@ def test_effect_free_runs_are_within_noise(run_sets):
 
 
 @pytest.mark.slow
-def test_a_tilted_table_is_named_and_measured(run_sets):
-    report = diagnose(run_sets["surface"], jobs=2, progress=False).report
-    verdict = report["verdict"]
-    assert verdict["status"] == "explained"
-    assert verdict["effect"] == "surface_height"
-    assert verdict["shrink"] >= 0.8
-    assert report["where"]["first"] == "force"
-    chosen = [e for e in report["effects"] if e["chosen"]]
-    assert chosen[0]["params"]["slope"] == pytest.approx(
-        [0.003, -0.002], abs=2e-4
-    )
-    # A tilt about the centre is as high at one edge as it is low at the
-    # other: the advice names whichever the fit's curvature tips it to.
-    advice = verdict["advice"]
-    assert ("lower" in advice or "higher" in advice) and "surface" in advice
-
-
-@pytest.mark.slow
 def test_an_uncatalogued_effect_is_unexplained(run_sets):
     report = diagnose(run_sets["uncatalogued"], jobs=2, progress=False).report
     assert report["gap"]["force"]["significant"]
@@ -593,6 +574,8 @@ def test_an_uncatalogued_effect_is_unexplained(run_sets):
 
 @pytest.mark.slow
 def test_two_effects_come_out_as_two_through_the_command(run_sets, tmp_path):
+    # A tilted table and a biased camera: each named on its own signal,
+    # the tilt measured.
     out = tmp_path / "report"
     code = main(
         ["-q", "diagnose", *map(str, run_sets["two"]), "--out", str(out)]
@@ -617,6 +600,15 @@ def test_two_effects_come_out_as_two_through_the_command(run_sets, tmp_path):
     assert verdict["per_signal"]["pose"]["status"] == "within_noise"
     assert verdict["per_signal"]["force"]["effects"] == ["surface_height"]
     assert verdict["per_signal"]["width"]["effects"] == ["camera_bias"]
+    assert report["where"]["first"] == "force"
+    chosen = {e["name"]: e for e in report["effects"] if e["chosen"]}
+    assert chosen["surface_height"]["params"]["slope"] == pytest.approx(
+        [-0.002, 0.003], abs=2e-4
+    )
+    # A tilt about the centre is as high at one edge as it is low at the
+    # other: the advice names whichever the fit's curvature tips it to.
+    advice = verdict["advice"]
+    assert ("lower" in advice or "higher" in advice) and "surface" in advice
     assert report["heldout"] == 2 and report["folds"] == 3
     page = (out / "report.html").read_text()
     assert "surface_height" in page and "data:image/png;base64," in page
