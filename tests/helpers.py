@@ -100,6 +100,19 @@ def dry_run(plan_path, out, *extra) -> int:
     )
 
 
+def svg_file(
+    tmp_path, body, *, width="200mm", height="150mm", box="0 0 200 150"
+):
+    """``tmp_path / "drawing.svg"``: an SVG of ``body`` (elements, text),
+    200 x 150 mm with 1 unit = 1 mm unless given; returns its path."""
+    path = tmp_path / "drawing.svg"
+    path.write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg" '
+        f'width="{width}" height="{height}" viewBox="{box}">\n{body}\n</svg>\n'
+    )
+    return path
+
+
 def lines_svg(path, lines, width_mm=0.9):
     """An SVG file at ``path`` (200 x 150 mm, y down, 1 unit = 1 mm) of
     straight ``lines``, each ``(id, x1, y1, x2, y2)`` in mm, stroked

@@ -16,6 +16,7 @@ from drawing_drake.errors import InputError
 from drawing_drake.scenario import LoadScenario
 from drawing_drake.stroke import read_reference
 from tests.helpers import FAST, SCENARIOS
+from tests.helpers import svg_file as svg
 
 GAMMA50 = SCENARIOS / "paper_gamma50.yaml"
 GAMMA0 = SCENARIOS / "paper_gamma0.yaml"
@@ -23,15 +24,6 @@ MM = 1e-3
 #: svgelements takes 1 mm as 3.7795296 px (96 / 25.4 = 3.7795276): lengths
 #: in mm come out 0.54 ppm long.
 SVG_MM = 6e-7
-
-
-def svg(tmp_path, body, *, width="200mm", height="150mm", box="0 0 200 150"):
-    path = tmp_path / "drawing.svg"
-    path.write_text(
-        '<svg xmlns="http://www.w3.org/2000/svg" '
-        f'width="{width}" height="{height}" viewBox="{box}">\n{body}\n</svg>\n'
-    )
-    return path
 
 
 def line(x1, y1, x2, y2, width=0.9, **attributes):

@@ -17,7 +17,7 @@ from drawing_drake.cli import main
 from drawing_drake.files import MANIFEST
 from drawing_drake.hardware.emulator import EmulatorProcess
 from drawing_drake.measurement.photograph import photograph
-from drawing_drake.runlog import read_run
+from drawing_drake.runlog import REQUIRED_FILES, read_run
 from drawing_drake.scenario import LoadScenario
 from tests.helpers import HARDWARE, HARDWARE_MOTION, lines_svg
 
@@ -26,18 +26,7 @@ pytest.importorskip("rtde_receive")
 # Loopback against the emulator on its fixed ports, seconds a path.
 pytestmark = [pytest.mark.emulator, pytest.mark.slow]
 
-RUN_FILES = sorted(
-    [
-        MANIFEST,
-        "run.yaml",
-        "reference.csv",
-        "plan.csv",
-        "measured.csv",
-        "canvas.png",
-        "camera.yaml",
-        "widths.csv",
-    ]
-)
+RUN_FILES = sorted([MANIFEST, *REQUIRED_FILES])
 
 
 def _blank_sheet(path):

@@ -22,6 +22,7 @@ from drawing_drake.planning.surface_map import SurfaceMap
 from drawing_drake.scenario import LoadScenario
 from drawing_drake.stroke import arc_stroke, line_stroke, paper_stroke
 from tests.helpers import FAST, SCENARIOS
+from tests.helpers import svg_file as svg
 
 GAMMA50 = SCENARIOS / "paper_gamma50.yaml"
 #: The contact ellipse's axes per metre of depth at m = 5.45, gamma = 50
@@ -30,15 +31,6 @@ GAMMA50 = SCENARIOS / "paper_gamma50.yaml"
 A2 = math.tan(math.radians(50)) ** 2
 C_ALPHA = 2 * 5.45 * math.sqrt(1 + A2) / (5.45**2 - A2)
 C_BETA = 2 / math.sqrt(5.45**2 - A2)
-
-
-def svg(tmp_path, body):
-    path = tmp_path / "drawing.svg"
-    path.write_text(
-        '<svg xmlns="http://www.w3.org/2000/svg" width="200mm" '
-        f'height="150mm" viewBox="0 0 200 150">\n{body}\n</svg>\n'
-    )
-    return path
 
 
 def line(x1, y1, x2, y2, width, name):

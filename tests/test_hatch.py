@@ -16,6 +16,7 @@ from drawing_drake.drawing.svg import read_svg
 from drawing_drake.errors import InputError
 from drawing_drake.scenario import LoadScenario
 from tests.helpers import SCENARIOS
+from tests.helpers import svg_file as svg
 
 GAMMA50 = SCENARIOS / "paper_gamma50.yaml"
 GAMMA0 = SCENARIOS / "paper_gamma0.yaml"
@@ -27,15 +28,6 @@ def alpha_by_hand(d, gamma=GAMMA):
     """The contact ellipse's major axis (docs/model.md), written out."""
     a = math.tan(gamma)
     return 2 * M * math.sqrt(1 + a * a) * d / (M * M - a * a)
-
-
-def svg(tmp_path, body):
-    path = tmp_path / "drawing.svg"
-    path.write_text(
-        '<svg xmlns="http://www.w3.org/2000/svg" width="200mm" '
-        f'height="150mm" viewBox="0 0 200 150">\n{body}\n</svg>\n'
-    )
-    return path
 
 
 @pytest.fixture(scope="module")
