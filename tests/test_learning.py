@@ -15,7 +15,7 @@ from drawing_drake.learning.fits import (
 from drawing_drake.learning.iterate import learn_iteratively
 from drawing_drake.planning.nominal import nominal_plan
 from drawing_drake.planning.surface_map import SurfaceMap
-from drawing_drake.run import draw_stroke
+from drawing_drake.run import draw_all, draw_stroke
 from drawing_drake.runlog import read_run
 from drawing_drake.scenario import LoadScenario
 from drawing_drake.stroke import line_stroke, paper_stroke
@@ -87,13 +87,15 @@ def test_force_fit_on_the_station(sensor):
 
 def _strokes(scenario_text):
     scenario = LoadScenario(scenario_text=FAST + "\n" + scenario_text)
-    runs = []
+    plans = []
     for force, y in ((1.5, 0.05), (2.5, 0.07), (3.5, 0.09)):
         reference = line_stroke(length=0.08, start=(0.06, y), width=1.0e-3)
         plan = nominal_plan(
             reference, scenario.tool, scenario.planning_model, force=force
         )
-        run = draw_stroke(scenario, plan, reference)
+        plans.append((plan, reference))
+    runs = []
+    for run in draw_all(scenario, plans, jobs=2, progress=False):
         widths = np.array(run.log.widths["width"])
         widths[:15], widths[-15:] = np.nan, np.nan  # The end caps.
         runs.append((run.log.measured, widths))
