@@ -350,6 +350,9 @@ class VisualizationConfig:
     publish_period: float = 0.04
     # Draw the deposited stroke on the paper as it appears.
     show_stroke: bool = True
+    # Point Meshcat's camera at the sheet when the station is built (a
+    # drawing does so for its first path only, leaving the view to you).
+    aim_camera: bool = True
 
 
 VISUALIZATION_RANGES = table(

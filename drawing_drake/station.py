@@ -373,7 +373,8 @@ def _add_viewer(
     builder, scene_graph, meshcat, world: _World, scenario, stroke_path: str
 ):
     """The station in Meshcat, and the stroke as it is drawn."""
-    _look_at_paper(meshcat, world.X_WP, scenario.paper.size)
+    if scenario.visualization.aim_camera:
+        _look_at_paper(meshcat, world.X_WP, scenario.paper.size)
     params = MeshcatVisualizerParams()
     params.publish_period = scenario.visualization.publish_period
     MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)

@@ -7,6 +7,7 @@ import pytest
 import yaml
 from pydrake.geometry import Meshcat
 
+from drawing_drake import station
 from drawing_drake.cli import main
 from tests.helpers import FAST, GAMMA50, HARDWARE, lines_svg
 
@@ -25,6 +26,13 @@ def test_the_drawing_builds_up_path_after_path(tmp_path, monkeypatch, capsys):
         return meshcat
 
     monkeypatch.setattr(pydrake.geometry, "Meshcat", recording_meshcat)
+    aimed = []
+    look_at_paper = station._look_at_paper
+    monkeypatch.setattr(
+        station,
+        "_look_at_paper",
+        lambda *args: aimed.append(args) or look_at_paper(*args),
+    )
     drawing = lines_svg(
         tmp_path / "two.svg",
         [("a", 60, 70, 65, 70), ("b", 60, 76, 65, 76)],
@@ -56,6 +64,9 @@ def test_the_drawing_builds_up_path_after_path(tmp_path, monkeypatch, capsys):
     # stroke's path, which each path would overwrite.
     assert meshcat.HasPath("/drake/visualizer")
     assert not meshcat.HasPath("/drawing/strokes")
+    # The camera is aimed at the sheet once: what the user turns it to
+    # after the first path stays.
+    assert len(aimed) == 1
 
 
 def test_meshcat_options_are_refused_where_they_cannot_act(tmp_path, capsys):

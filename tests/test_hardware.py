@@ -324,55 +324,6 @@ def test_force_calibration_runs_on_the_hardware_scenario(blank_sheet, tmp_path):
         calibrate_force(scenario, tmp_path / "again", jobs=2)
 
 
-def test_the_papers_stroke_drawn_on_the_emulated_station(tmp_path, lens_file):
-    """End to end over loopback: planned, drawn through the hardware
-    diagram against the emulator with the simulated station behind it,
-    photographed and measured, logged as a simulated run is."""
-    from drawing_drake.planning.ocp import plan_stroke
-    from drawing_drake.stroke import paper_stroke
-
-    camera = tmp_path / "camera.png"
-    scenario = _scenario(camera)
-    # The emulator writes its photograph 1-2 s after the program stops on
-    # a loaded machine; a lab waits for its camera the same way.
-    scenario.driver.camera_settle = 3.0
-    scenario.driver.camera_lens = str(lens_file)
-    scenario.driver.force_limit = LOADED_FORCE_LIMIT
-    # The emulated station's arm is servoJ's as modelled: its 0.1 s lag
-    # cancelled, as a lab that measured it would (docs/hardware.md).
-    scenario.motion.command_feedforward = 0.1
-    reference = paper_stroke()
-    plan = plan_stroke(
-        reference,
-        scenario.tool,
-        scenario.planning_model,
-        surface=scenario.surface_map,
-        config=scenario.planner,
-    ).plan
-    with EmulatorProcess(HARDWARE_MOTION, arm="station", camera_file=camera):
-        run = draw_stroke(scenario, plan, reference)
-    write_run(run.log, tmp_path / "run")
-    log = read_run(tmp_path / "run")
-    assert log.info.source == "hardware"
-    widths = np.asarray(log.widths["width"])
-    assert np.count_nonzero(np.isfinite(widths)) > 0.95 * len(widths)
-    # Iteration 1's estimates, as in simulation: widths within 0.1 mm.
-    error = np.nanmean(np.abs(widths - reference.width))
-    assert error < 0.1e-3
-    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == sorted(
-        [
-            MANIFEST,
-            "run.yaml",
-            "reference.csv",
-            "plan.csv",
-            "measured.csv",
-            "canvas.png",
-            "camera.yaml",
-            "widths.csv",
-        ]
-    )
-
-
 def test_a_protective_stop_stops_the_run(blank_sheet):
     camera, H = blank_sheet
     scenario = _scenario(camera)
@@ -388,7 +339,7 @@ def test_the_paper_experiment_runs_one_gamma_on_the_hardware_scenario(
 ):
     camera = tmp_path / "camera.png"
     # The emulator writes its photograph 1-2 s after the program stops on
-    # a loaded machine (test_the_papers_stroke_drawn_on_the_emulated_station).
+    # a loaded machine; a lab waits for its camera the same way.
     driver = (
         "driver: !Ur5eRtdeDriver {robot_ip: 127.0.0.1, camera_settle: 3.0, "
         f"force_limit: {LOADED_FORCE_LIMIT}, camera_device: '{camera}', "
@@ -419,8 +370,27 @@ def test_the_paper_experiment_runs_one_gamma_on_the_hardware_scenario(
     assert len(lines) == 2 and lines[1].startswith("improved,50,1,")
     summary = (tmp_path / "paper" / "summary.md").read_text()
     assert "gamma = 50 deg only" in summary and "--gamma 0" in summary
-    run = read_run(tmp_path / "paper" / "runs" / "gamma50" / "iteration_01")
+    # The paper's stroke end to end over loopback: planned, drawn through
+    # the hardware diagram against the emulator with the simulated station
+    # behind it, photographed and measured, logged as a simulated run is.
+    directory = tmp_path / "paper" / "runs" / "gamma50" / "iteration_01"
+    run = read_run(directory)
     assert run.info.source == "hardware"
+    widths = np.asarray(run.widths["width"])
+    assert np.count_nonzero(np.isfinite(widths)) > 0.95 * len(widths)
+    # Iteration 1's estimates, as in simulation: widths within 0.1 mm.
+    error = np.nanmean(np.abs(widths - run.reference.width))
+    assert error < 0.1e-3
+    assert {p.name for p in directory.iterdir()} >= {
+        MANIFEST,
+        "run.yaml",
+        "reference.csv",
+        "plan.csv",
+        "measured.csv",
+        "canvas.png",
+        "camera.yaml",
+        "widths.csv",
+    }
 
 
 def test_the_run_zeroes_the_wrist_sensor_above_the_paper(blank_sheet):

@@ -6,18 +6,22 @@ import math
 
 import numpy as np
 import pytest
+from pydrake.math import RigidTransform
 
 from drawing_drake.errors import InputError
 from drawing_drake.planning import ur5e_kinematics as kinematics
 from drawing_drake.planning.motion import (
     arm_layout,
     joints_along,
+    lean_offset,
+    plan_headings,
     plan_to_joint_trajectory,
+    run_headings,
     turns_to_fit,
 )
 from drawing_drake.planning.plan import plan_from_states
 from drawing_drake.scenario import LoadScenario, Scenario
-from tests.helpers import HARDWARE
+from tests.helpers import GAMMA0, HARDWARE
 
 
 def test_turns_to_fit_moves_a_joint_a_whole_turn_only_when_it_must():
@@ -92,3 +96,98 @@ def test_an_approach_that_would_graze_the_paper_is_refused():
     layout = dataclasses.replace(layout, initial_position=low)
     with pytest.raises(InputError, match=r"the approach passes the tip 2.0 mm"):
         plan_to_joint_trajectory(_circle_plan(), layout)
+
+
+def _line_plan(angle, gamma_psi=0.3, count=200):
+    """A 30 mm line through (100, 75) mm in P heading ``angle`` (rad)."""
+    t = np.arange(count) * 0.008
+    s = np.linspace(-0.015, 0.015, count)
+    x, y = 0.10 + s * math.cos(angle), 0.075 + s * math.sin(angle)
+    zero = np.zeros(count)
+    return plan_from_states(t, x, y, zero - 5e-4, zero + gamma_psi, *[zero] * 3)
+
+
+def _approach_travel(trajectory):
+    hover = trajectory.q[trajectory.touch_down_start]
+    return np.abs(hover - trajectory.q[0])
+
+
+def test_the_tilted_pencil_leans_the_way_nearer_the_start():
+    # Two hatch lines drawn opposite ways: the ellipse is the same turned
+    # by a half turn, so both runs lean alike and the wrist need not turn
+    # half a turn for the second. The line drawn is the same.
+    layout = arm_layout(Scenario())
+    there, back = _line_plan(0.0), _line_plan(math.pi)
+    assert lean_offset(there, layout) == 0.0
+    assert lean_offset(back, layout) == pytest.approx(math.pi)
+    first = plan_to_joint_trajectory(there, layout)
+    second = plan_to_joint_trajectory(back, layout)
+    assert second.lean_offset == pytest.approx(math.pi)
+    hover_first = first.q[first.touch_down_start]
+    hover_second = second.q[second.touch_down_start]
+    assert np.max(np.abs(hover_second - hover_first)) < 0.1
+    unturned = plan_headings(back, layout.gamma)
+    turned = run_headings(back, layout)
+    assert np.allclose(np.sin(turned - unturned), 0.0, atol=1e-12)
+    # Without the symmetry the second run's approach turns the arm over.
+    no_turn = _solve_unturned_hover(back, layout)
+    assert (
+        np.max(_approach_travel(second))
+        < np.max(np.abs(no_turn - layout.initial_position)) - 1.0
+    )
+
+
+def _solve_unturned_hover(plan, layout):
+    from drawing_drake.planning import motion
+
+    hover = plan.positions()[0] + [0.0, 0.0, layout.motion.hover_height]
+    (target,) = motion.tool0_targets(
+        layout, [hover], [plan_headings(plan, layout.gamma)[0]]
+    )
+    q, error = kinematics.solve_ik(target, layout.initial_position)
+    assert error < 1e-8
+    return q
+
+
+def test_the_upright_pencil_keeps_the_wrist_where_it_starts():
+    # A round tip has no lean: a line whose nominal heading is a half turn
+    # from tool0's yaw at the start is drawn with the start's yaw.
+    scenario = LoadScenario(filename=GAMMA0)
+    layout = arm_layout(scenario)
+    plan = _line_plan(math.pi, gamma_psi=0.0)
+    assert abs(lean_offset(plan, layout)) == pytest.approx(math.pi)
+    trajectory = plan_to_joint_trajectory(plan, layout)
+    X_PB = layout.X_BP.inverse().GetAsMatrix4()
+    R_start = (X_PB @ kinematics.forward_kinematics(trajectory.q[0]))[:3, :3]
+    hover = trajectory.q[trajectory.touch_down_start]
+    R_hover = (X_PB @ kinematics.forward_kinematics(hover))[:3, :3]
+    assert np.allclose(R_hover, R_start, atol=1e-6)
+    no_turn = _solve_unturned_hover(plan, layout)
+    assert (
+        np.max(_approach_travel(trajectory))
+        < np.max(np.abs(no_turn - layout.initial_position)) - 1.0
+    )
+
+
+def test_measured_psi_reads_the_plans_psi_when_the_run_leans_the_other_way():
+    from drawing_drake import frames
+    from drawing_drake.run.measured import measured_rows
+
+    scenario = Scenario()
+    layout = arm_layout(scenario)
+    plan = _line_plan(math.pi)
+    trajectory = plan_to_joint_trajectory(plan, layout)
+    assert trajectory.lean_offset == pytest.approx(math.pi)
+    X_tool0_T = layout.X_tool0_T
+    draw = trajectory.q[trajectory.draw_start :][: len(plan)]
+    pose = np.array(
+        [
+            frames.to_ur_pose(
+                RigidTransform(kinematics.forward_kinematics(q)) @ X_tool0_T
+            )
+            for q in draw
+        ]
+    )
+    rows = measured_rows(scenario, plan, pose, np.zeros((len(plan), 6)))
+    assert rows["psi"] == pytest.approx(plan.psi, abs=1e-6)
+    assert rows["x"] == pytest.approx(plan.x, abs=1e-6)

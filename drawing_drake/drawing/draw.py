@@ -331,6 +331,8 @@ def draw_drawing(
             fit.sharpened()
         this = copy.deepcopy(scenario)
         this.tool.d0 = estimate
+        # The view is the user's once the first path has aimed it.
+        this.visualization.aim_camera &= k == 1
         if rules.refit_wear:
             this.planning_model.K_d = fit.K_d
         wear_rate = float(this.planning_model.K_d)

@@ -532,7 +532,8 @@ def _check_arm(label, reference, tool_then, scenario, force) -> None:
     plan = nominal_plan(
         reference, tool_then, scenario.planning_model, force=force
     )
-    headings = motion.plan_headings(plan, scenario.tool.gamma)
+    layout = motion.arm_layout(scenario)
+    headings = motion.run_headings(plan, layout)
     keep = np.unique(
         np.append(np.arange(0, len(plan), IK_EVERY), len(plan) - 1)
     )
@@ -544,7 +545,6 @@ def _check_arm(label, reference, tool_then, scenario, force) -> None:
         f"{reference.y[k] * 1e3:.1f}) mm in P"
         for k in keep
     ]
-    layout = motion.arm_layout(scenario)
     q = motion.joints_along(layout, points, headings[keep], labels)
     rows, joints = np.nonzero(np.abs(q) > kinematics.POSITION_LIMIT)
     if not rows.size:

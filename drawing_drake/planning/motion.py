@@ -7,7 +7,9 @@ IK branch. The run first moves in joint space to hover above the first
 sample (in ``motion.approach_time``, or as much longer as the joint speed
 limits need), descends straight onto it, draws, and lifts straight off. Every
 sample is checked against the UR5e's joint position and speed limits; the
-first that fails is named.
+first that fails is named. The lean may be turned by the tip's symmetry (a
+half turn of the tilted pencil, any turn of a round one) where that saves
+joint travel (``lean_offset``).
 """
 
 import dataclasses as dc
@@ -25,6 +27,10 @@ from drawing_drake.planning.plan import Plan
 IK_TOLERANCE = 1e-8
 #: Fraction of the joint speed limit a trajectory may use.
 SPEED_MARGIN = 0.9
+#: Plan samples the lean's symmetry is judged on (``lean_offset``).
+SYMMETRY_SAMPLES = 16
+#: The joint travel (rad) the symmetry must save to be used.
+SYMMETRY_SAVING = 1e-3
 
 
 @dc.dataclass(frozen=True)
@@ -41,6 +47,8 @@ class JointTrajectory:
         until it (0 when unknown).
       return_start: index of the return to the start's first sample, the
         first after the lift-off; ``len(q)`` when the run does not return.
+      lean_offset: the turn (rad) added to the plan's lean headings
+        (``lean_offset``): what the run commands is ``run_headings``.
     """
 
     t: np.ndarray
@@ -49,6 +57,7 @@ class JointTrajectory:
     draw_count: int
     touch_down_start: int = 0
     return_start: int | None = None
+    lean_offset: float = 0.0
 
     def __post_init__(self):
         if self.return_start is None:
@@ -87,6 +96,9 @@ class ArmLayout:
       return_speed: the joint speed (rad/s) the return may reach (the
         driver's ``max_joint_speed``): it takes as long as that needs, at
         least ``motion.lift_off_time``.
+      lean_symmetry: let a run turn the lean by the tip's symmetry where
+        that saves joint travel (``lean_offset``); off for a tool that is
+        not symmetric about the paper normal.
     """
 
     X_BP: RigidTransform
@@ -96,6 +108,7 @@ class ArmLayout:
     motion: object
     return_to_start: bool = False
     return_speed: float = kinematics.VELOCITY_LIMIT
+    lean_symmetry: bool = True
 
 
 def arm_layout(scenario) -> ArmLayout:
@@ -146,6 +159,73 @@ def plan_headings(plan: Plan, gamma: float) -> np.ndarray:
     if gamma == 0:
         return np.full(len(plan), headings[0])
     return headings
+
+
+def lean_offset(plan: Plan, layout: ArmLayout) -> float:
+    """The turn (rad) a run adds to the plan's lean headings, using the
+    tip's symmetry where it saves joint travel.
+
+    The tilted pencil's contact ellipse is the same turned by a half turn,
+    and a round tip (gamma = 0) the same turned by any angle: a run may
+    lean the other way (or, upright, keep the wrist where it starts) and
+    draw the same line. Of 0, and a half turn (tilted) or the turn that
+    keeps tool0's yaw at ``initial_position``'s (upright), the one whose
+    largest joint move from ``initial_position`` to the hover (and back
+    from the lift-off, when the run returns) is shortest, judged on the
+    hover and ``SYMMETRY_SAMPLES`` plan samples; 0 unless another saves
+    more than ``SYMMETRY_SAVING``; 0 without ``layout.lean_symmetry``.
+    """
+    if not layout.lean_symmetry:
+        return 0.0
+    headings = plan_headings(plan, layout.gamma)
+    if layout.gamma == 0:
+        other = _turn_keeping_yaw(layout, headings[0])
+    else:
+        other = math.pi
+    travel = [_start_travel(plan, layout, headings + c) for c in (0.0, other)]
+    return other if travel[1] < travel[0] - SYMMETRY_SAVING else 0.0
+
+
+def run_headings(plan: Plan, layout: ArmLayout) -> np.ndarray:
+    """The lean heading per plan sample (rad, in P) a run commands: the
+    plan's turned by ``lean_offset``."""
+    return plan_headings(plan, layout.gamma) + lean_offset(plan, layout)
+
+
+def _turn_keeping_yaw(layout: ArmLayout, heading: float) -> float:
+    """The turn from ``heading`` to tool0's yaw in P at the start."""
+    R_P_tool0 = (
+        layout.X_BP.inverse().GetAsMatrix4()
+        @ kinematics.forward_kinematics(layout.initial_position)
+    )[:3, :3]
+    yaw = math.atan2(R_P_tool0[1, 0], R_P_tool0[0, 0])
+    return math.remainder(yaw - heading, 2 * math.pi)
+
+
+def _start_travel(plan: Plan, layout: ArmLayout, headings) -> float:
+    """The largest joint move (rad) from the start to the hover, plus the
+    one back from the plan's end when the run returns, on a coarse IK of
+    the run leaning to ``headings``; inf where it is beyond the arm."""
+    keep = np.unique(np.linspace(0, len(plan) - 1, SYMMETRY_SAMPLES, dtype=int))
+    points = plan.positions()
+    hover = points[0] + np.array([0.0, 0.0, layout.motion.hover_height])
+    targets = tool0_targets(
+        layout,
+        np.vstack([[hover], points[keep]]),
+        np.concatenate([[headings[0]], headings[keep]]),
+    )
+    start = layout.initial_position
+    try:
+        q = _solve_path(targets, start, [""] * len(targets), False)
+    except InputError:
+        return math.inf
+    q = q + turns_to_fit(q)
+    if np.any(np.abs(q) > kinematics.POSITION_LIMIT):
+        return math.inf
+    travel = float(np.max(np.abs(q[0] - start)))
+    if layout.return_to_start:
+        travel += float(np.max(np.abs(q[-1] - start)))
+    return travel
 
 
 def _solve_path(targets, q_seed, labels, check_limits=True):
@@ -227,7 +307,8 @@ def plan_to_joint_trajectory(plan: Plan, layout: ArmLayout) -> JointTrajectory:
     """
     dt = plan.dt
     motion = layout.motion
-    headings = plan_headings(plan, layout.gamma)
+    offset = lean_offset(plan, layout)
+    headings = plan_headings(plan, layout.gamma) + offset
     points = plan.positions()
     hover = np.array([0.0, 0.0, motion.hover_height])
     approach = max(2, int(math.ceil(motion.approach_time / dt)))
@@ -295,6 +376,7 @@ def plan_to_joint_trajectory(plan: Plan, layout: ArmLayout) -> JointTrajectory:
         draw_count=len(plan),
         touch_down_start=len(q_approach),
         return_start=len(q_approach) + down + len(plan) + up,
+        lean_offset=offset,
     )
     _check_speed(trajectory, plan)
     return trajectory

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from drawing_drake import frames
-from drawing_drake.planning.motion import plan_headings
+from drawing_drake.planning.motion import arm_layout, run_headings
 from drawing_drake.planning.plan import Plan
 from drawing_drake.scenario import Scenario
 
@@ -21,7 +21,7 @@ def measured_rows(scenario: Scenario, plan: Plan, pose, wrench) -> dict:
     X_WP = scenario.paper.X_WP.GetDeterministicValue()
     X_PB = X_WP.inverse() @ X_WB
     normal_B = (X_WB.inverse() @ X_WP).rotation().matrix()[:, 2]
-    commanded = plan_headings(plan, scenario.tool.gamma)
+    commanded = run_headings(plan, arm_layout(scenario))
     xyz = np.zeros((len(plan), 3))
     psi = np.zeros(len(plan))
     for i in range(len(plan)):

@@ -172,7 +172,7 @@ class StrokeReplanner(LeafSystem):
         self._start = trajectory.draw_start
         self._return_start = trajectory.return_start
         self._origin = (float(plan.x[0]), float(plan.y[0]))
-        held_heading = _headings(plan, layout.gamma)
+        held_heading = _headings(plan, layout.gamma) + trajectory.lean_offset
         # The open-loop plan, which the sent plan departs from gradually.
         self._open = (plan.z.copy(), plan.psi.copy(), held_heading)
         self._open_force = plan.force.copy()
