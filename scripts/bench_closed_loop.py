@@ -9,8 +9,10 @@ Four parts, each optional:
   from the height before, pulled to the plan's force at the default
   force_tolerance; from the plan's tip depth); the median and worst wall
   time per (H, ``planner.max_iterations``: the IPM stops after 50 times
-  it), against the 8 ms sample period. H = 0 (the default) is the rest of
-  the stroke.
+  it), against the 8 ms sample period, without and with
+  ``ClosedLoopConfig.budget`` (the IPM's iterate sent at it: how many
+  stopped there, and how far their force departs from the converged
+  window's). H = 0 is the rest of the stroke.
 - ``diagnosis``: iteration 1, open loop and closed loop (each
   ``--variant``, a ``ClosedLoopConfig`` as Python keywords), for each
   ``--seed``: V by the camera, and the same sum read off the world's
@@ -83,49 +85,75 @@ def timing(text) -> None:
         log_unreachable=False,
     ).plan
     sigma = ClosedLoopConfig().force_tolerance
-    print("re-plan wall time alone (ms), a re-plan every 5 samples:")
-    print("| H | max_iterations | re-plans | median | worst | worst / 8 ms |")
-    print("|---|---|---|---|---|---|")
-    for horizon, iterations in ((0, 1), (10, 1), (20, 1), (0, 3)):
+    budget = ClosedLoopConfig().budget
+    print(
+        "re-plan wall time alone (ms), a re-plan every 5 samples; with the "
+        f"budget ({budget * 1e3:g} ms): how many the IPM stopped at it and "
+        "their largest force departure from the converged window's (N):"
+    )
+    print(
+        "| H | max_iterations | budget | re-plans | median | worst | "
+        "worst / 8 ms | stopped | force departure |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for horizon, iterations in ((10, 1), (20, 1), (0, 1), (0, 3)):
         window_config = copy.deepcopy(config)
         window_config.max_iterations = iterations
         window_config.force_tolerance = sigma
-        times = []
-        for i in range(10, len(reference) - 2, 5):
-            s = i + 1
-            end = len(reference) if horizon == 0 else s + horizon
-            end = min(end, len(reference))
-            window = ReferenceStroke(
-                reference.t[s:end],
-                reference.x[s:end],
-                reference.y[s:end],
-                reference.width[s:end],
+        converged = {}
+        for limit in (None, budget):
+            times, stopped, departure = [], 0, 0.0
+            for i in range(10, len(reference) - 2, 5):
+                s = i + 1
+                end = len(reference) if horizon == 0 else s + horizon
+                end = min(end, len(reference))
+                window = ReferenceStroke(
+                    reference.t[s:end],
+                    reference.x[s:end],
+                    reference.y[s:end],
+                    reference.width[s:end],
+                )
+                warm = plan_from_states(
+                    window.t, window.x, window.y, full.z[s:end],
+                    full.psi[s:end], full.force[s:end], full.d[s:end],
+                    full.width[s:end],
+                )  # fmt: skip
+                tool = copy.deepcopy(scenario.tool)
+                tool.d0 = float(full.d[s])
+                start = time.perf_counter()
+                result = plan_stroke(
+                    window,
+                    tool,
+                    scenario.planning_model,
+                    config=window_config,
+                    warm_start=warm,
+                    log_unreachable=False,
+                    nominal_force=full.force[s:end],
+                    hold_psi=True,
+                    z_before=float(full.z[i]),
+                    deadline=None if limit is None else start + limit,
+                )
+                times.append(time.perf_counter() - start)
+                if limit is None:
+                    converged[i] = result.plan.force
+                elif result.stats["status"] == "deadline":
+                    stopped += 1
+                    departure = max(
+                        departure,
+                        float(np.max(np.abs(result.plan.force - converged[i]))),
+                    )
+            times = np.array(times)
+            print(
+                f"| {horizon or 'rest'} | {iterations} | "
+                f"{'-' if limit is None else f'{limit * 1e3:g} ms'} | "
+                f"{len(times)} | {np.median(times) * 1e3:.1f} | "
+                f"{times.max() * 1e3:.1f} | {times.max() / PERIOD:.2f} | "
+                + (
+                    "- | - |"
+                    if limit is None
+                    else f"{stopped} | {departure:.4f} |"
+                )
             )
-            warm = plan_from_states(
-                window.t, window.x, window.y, full.z[s:end], full.psi[s:end],
-                full.force[s:end], full.d[s:end], full.width[s:end],
-            )  # fmt: skip
-            tool = copy.deepcopy(scenario.tool)
-            tool.d0 = float(full.d[s])
-            start = time.perf_counter()
-            plan_stroke(
-                window,
-                tool,
-                scenario.planning_model,
-                config=window_config,
-                warm_start=warm,
-                log_unreachable=False,
-                nominal_force=full.force[s:end],
-                hold_psi=True,
-                z_before=float(full.z[i]),
-            )
-            times.append(time.perf_counter() - start)
-        times = np.array(times)
-        print(
-            f"| {horizon or 'rest'} | {iterations} | {len(times)} | "
-            f"{np.median(times) * 1e3:.1f} | {times.max() * 1e3:.1f} | "
-            f"{times.max() / PERIOD:.2f} |"
-        )
 
 
 def _coverage_widths(reference):

@@ -292,6 +292,9 @@ def test_a_bad_closed_loop_setting_is_named():
         validate_closed_loop(ClosedLoopConfig(replan_every=5, horizon=3))
     with pytest.raises(InputError, match=r"closed_loop.force_noise = -1"):
         validate_closed_loop(ClosedLoopConfig(force_noise=-1.0))
+    with pytest.raises(InputError, match=r"closed_loop.budget = 0"):
+        validate_closed_loop(ClosedLoopConfig(budget=0.0))
+    validate_closed_loop(ClosedLoopConfig(budget=None))
     bad = SurfaceEstimate(mean=(0.0, 0.0), covariance=((1.0,),))
     with pytest.raises(InputError, match=r"closed_loop.prior = .*3 x 3"):
         validate_closed_loop(ClosedLoopConfig(prior=bad))

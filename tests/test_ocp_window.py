@@ -123,3 +123,43 @@ def test_bad_window_options_are_named():
         plan_stroke(reference, TILTED, MODEL, nominal_force=[1.0, 1.0, 1.0])
     with pytest.raises(InputError, match="hold_psi: .*give one"):
         plan_stroke(reference, TILTED, MODEL, hold_psi=True)
+
+
+def test_a_deadline_returns_the_ipms_iterate_within_the_bounds(paper):
+    # A window pulled to planner.min_force: the IPM needs 10 or more
+    # iterations to reach the bound. A re-plan out of time sends the
+    # iterate it has, strictly inside every bound.
+    import time
+
+    reference, plan = paper
+    window, warm = _tail(reference, plan, 31)
+    window = ReferenceStroke(
+        window.t[:10], window.x[:10], window.y[:10], window.width[:10]
+    )
+    tool_config = dc.replace(TILTED, d0=float(plan.d[31]))
+    config = dc.replace(CONFIG, force_tolerance=0.03, max_iterations=1)
+    common = dict(
+        config=config, warm_start=warm, hold_psi=True,
+        nominal_force=np.full(10, CONFIG.min_force),
+        z_before=float(plan.z[30]),
+    )  # fmt: skip
+    converged = plan_stroke(window, tool_config, MODEL, **common)
+    assert converged.stats["status"] == "converged"
+    assert converged.stats["iterations"] >= 10
+    # z's speed bound takes it there from the 1.5 N before.
+    assert converged.plan.force[-1] < CONFIG.min_force + 0.05
+    late = plan_stroke(
+        window, tool_config, MODEL, deadline=time.perf_counter(), **common
+    )
+    assert late.stats["status"] == "deadline"
+    assert late.stats["iterations"] == 0
+    problem = make_problem(window, tool_config, MODEL, SurfaceMap(), config)
+    lower, upper = problem.z_bounds
+    assert np.all((late.plan.z > lower) & (late.plan.z < upper))
+    assert np.all(late.plan.force > CONFIG.min_force)
+    assert np.all(late.plan.force < CONFIG.max_force)
+    # A deadline not reached changes nothing.
+    early = plan_stroke(
+        window, tool_config, MODEL, deadline=time.perf_counter() + 60, **common
+    )
+    np.testing.assert_array_equal(early.plan.z, converged.plan.z)

@@ -304,10 +304,13 @@ def _interior_point(stroke, z, psi):
     return z, psi
 
 
-def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
+def solve_banded_ipm(problem: StrokeProblem, z0, psi0, deadline=None):
     """The stroke OCP from (z0 m, psi0 rad); returns (z m, psi,
     iterations, status). ``problem.config.time_limit`` (s) is checked every
-    iteration; reaching it raises PlanningError."""
+    iteration; reaching it raises PlanningError. ``deadline``, a
+    ``time.perf_counter()`` instant, ends the solve there instead: the
+    iterate then is returned, status "deadline" (strictly within every
+    bound, the wear its own: a plan, not yet the optimum)."""
     start = time.perf_counter()
     limit = problem.config.time_limit
     stroke = _Stroke(problem)
@@ -346,7 +349,11 @@ def solve_banded_ipm(problem: StrokeProblem, z0, psi0):
     status = "iteration limit"
     max_iterations = 50 * problem.config.max_iterations
     for iteration in range(1, max_iterations + 1):  # noqa: B007
-        elapsed = time.perf_counter() - start
+        now = time.perf_counter()
+        if deadline is not None and now > deadline:
+            status, iteration = "deadline", iteration - 1
+            break
+        elapsed = now - start
         if limit is not None and elapsed > limit:
             raise time_limit_error(limit, "ipm", iteration - 1, elapsed)
         parts = [p / scale for p in stroke.model(z, psi)]

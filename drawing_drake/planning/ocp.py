@@ -97,6 +97,7 @@ def plan_stroke(
     nominal_force=None,
     hold_psi: bool = False,
     z_before: float | None = None,
+    deadline: float | None = None,
 ) -> PlanResult:
     """Plan ``reference`` with the planning model; see the module docstring.
 
@@ -104,7 +105,9 @@ def plan_stroke(
     ``config.nominal_force``; ``hold_psi``: psi held at ``warm_start``'s
     (z alone is planned); ``z_before``: the height (m) sent just before
     the first sample, tied to it by the z speed term. All three are for
-    a window of a stroke being drawn (``systems.stroke_replanner``).
+    a window of a stroke being drawn (``systems.stroke_replanner``), as
+    is ``deadline``: a ``time.perf_counter()`` instant at which the IPM
+    returns its iterate (status "deadline"; ignored by SNOPT and IPOPT).
 
     ``sheet``: the paper's ``paper.size`` [along x, along y] (m), when
     given; every sample of a planned stroke presses, so a reference that
@@ -158,7 +161,9 @@ def plan_stroke(
         problem = dc.replace(problem, fixed_psi=psi0)
     built = time.perf_counter()
     if config.solver == "ipm":
-        z, psi, iterations, status = solve_banded_ipm(problem, z0, psi0)
+        z, psi, iterations, status = solve_banded_ipm(
+            problem, z0, psi0, deadline
+        )
     else:
         solution = solve_nlp(problem, z0, psi0, config.solver)
         z, psi = solution.z, solution.psi

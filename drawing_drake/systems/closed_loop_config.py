@@ -29,6 +29,12 @@ class ClosedLoopConfig:
     # planner.max_iterations per re-plan (warm-started): the IPM stops
     # after 50 times it.
     iterations: int = 1
+    # Wall time (s) a re-plan's IPM may run from the re-plan's start; at
+    # it the IPM's iterate is sent (strictly within the bounds). None: no
+    # budget. Where the plan's force sits on planner.min_force the IPM
+    # needs 22 iterations (8 ms) to reach the bound; the budget keeps the
+    # re-plan inside the 8 ms sample period.
+    budget: float | None = 0.005
     # sigma_F (N) of a re-plan's pull to the open-loop plan's force,
     # sample by sample; None: the rest of the stroke is pulled as the plan
     # was (planner.nominal_force, planner.force_tolerance), a window to the
@@ -96,6 +102,8 @@ def validate_closed_loop(config: ClosedLoopConfig) -> None:
     )
     if config.force_tolerance is not None:
         checks += (("force_tolerance", config.force_tolerance, "> 0", "N"),)
+    if config.budget is not None:
+        checks += (("budget", config.budget, "> 0", "s"),)
     for name, value, valid, unit in checks:
         if unit is None:
             ok = isinstance(value, int) and not isinstance(value, bool)

@@ -375,6 +375,9 @@ class StrokeReplanner(LeafSystem):
                     # From the height last sent, moved with the
                     # correction: the force it pressed with.
                     z_before=float(held.z[i] + shift[0]),
+                    deadline=None
+                    if config.budget is None
+                    else start + config.budget,
                 )
             except PlanningError as error:
                 status = f"kept the held plan: {error}"
