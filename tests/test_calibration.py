@@ -24,6 +24,8 @@ def test_force_calibration_command(tmp_path, capsys):
             "force",
             "--scenario-text",
             FAST + f"\nworld: {{theta: -2500.0, force_sensor: {IDEAL_SENSOR}}}",
+            "--jobs",
+            "2",
             "--out",
             str(out),
         ]

@@ -138,7 +138,9 @@ def test_paper_experiment_writes_its_results(tmp_path):
     from drawing_drake.experiments.paper import run_paper_experiment
 
     out = tmp_path / "paper"
-    errors = run_paper_experiment(out, iterations=2, scenario_text=FAST)
+    errors = run_paper_experiment(
+        out, iterations=2, scenario_text=FAST, jobs=2, progress=False
+    )
     tilted, perpendicular = errors["improved", "50"], errors["improved", "0"]
     assert all(t < p for t, p in zip(tilted, perpendicular, strict=True))
     names = {p.name for p in out.iterdir()}
@@ -288,8 +290,9 @@ def test_two_protocols_write_side_by_side(tmp_path):
 
     out = tmp_path / "both"
     errors = run_paper_experiment(
-        out, iterations=1, scenario_text=FAST, protocol="both"
-    )
+        out, iterations=1, scenario_text=FAST, protocol="both", jobs=2,
+        progress=False,
+    )  # fmt: skip
     assert set(errors) == {
         (p, g) for p in ("paper", "improved") for g in ("0", "50")
     }
