@@ -215,11 +215,20 @@ class RobotConfig:
     X_WB: Transform = dc.field(default_factory=lambda: _transform([0, 0, 0]))
     # Joint positions at the start of a run (rad).
     initial_position: list[float] = dc.field(default_factory=lambda: list(HOME))
+    # Where a run returns to (motion.return_to_start; rad); null:
+    # initial_position. A drawing's paths start where the last one ended,
+    # with this the drawing's initial_position.
+    home_position: list[float] | None = None
 
 
 ROBOT_RANGES = table(
     RobotConfig,
-    {"initial_position": Range(length=6, unit="rad", note="joint angles")},
+    {
+        "initial_position": Range(length=6, unit="rad", note="joint angles"),
+        "home_position": Range(
+            length=6, unit="rad", note="joint angles", optional=True
+        ),
+    },
 )
 
 
@@ -291,6 +300,12 @@ class MotionConfig:
     # ``servo.command_lag`` (1 / (2 pi bandwidth); 0 without a low-pass);
     # 0 on hardware, whose lag is the lab's to measure.
     command_feedforward: float | None = None
+    # End the run back at robot.home_position (or initial_position): null
+    # on a robot (!Ur5eRtdeDriver: the next run finds the arm where this
+    # one left it), false in simulation (every run starts afresh). A
+    # drawing on a robot returns after its last path and before each
+    # re-sharpening only.
+    return_to_start: bool | None = None
 
 
 MOTION_RANGES = table(

@@ -24,8 +24,9 @@ HARDWARE = str(SCENARIOS / "ur5e_hardware.yaml")
 
 # Short approach moves, for quick simulated runs.
 FAST = "motion: {approach_time: 0.5, touch_down_time: 0.3, lift_off_time: 0.2}"
-# The hardware scenario's approach is as quick as driver.max_joint_speed
-# (1 rad/s) allows: 0.5 s would be refused.
+# The hardware scenario's approach: it stretches to what
+# driver.max_joint_speed (1 rad/s) allows; 3 s keeps the emulated runs
+# as they were measured.
 HARDWARE_MOTION = (
     "motion: {approach_time: 3.0, touch_down_time: 0.3, lift_off_time: 0.2}"
 )

@@ -545,10 +545,13 @@ def test_the_pencil_carries_its_wear_and_is_re_sharpened(drawn):
 
 @pytest.mark.slow
 def test_the_camera_corrects_the_estimate_towards_the_world(drawn):
-    # The world wears faster than the planning model: each path's
-    # corrected estimate is nearer the world's depth than the prediction
-    # from the paths' wear alone (the dry run's, at the nominal force).
+    # The world wears faster than the planning model: the corrected
+    # estimates are nearer the world's depth than the prediction from the
+    # paths' wear alone (the dry run's, at the nominal force), over the
+    # drawing. One 12 mm path's correction moves by a few um with the
+    # camera's noise, as much as the 5-10 um the world wears faster.
     _, document = drawn
+    corrected, predicted = [], []
     for entry in document["paths"]:
         depth = entry["drawn"]["tip_depth"]
         world = depth["world"][1]
@@ -557,8 +560,10 @@ def test_the_camera_corrects_the_estimate_towards_the_world(drawn):
             # Re-sharpened: the dry run's prediction never sharpens.
             open_loop -= document["paths"][1]["tip_depth"][1] - 1.8e-3
         assert world > open_loop  # It does wear faster.
-        assert abs(depth["estimated"][1] - world) < abs(open_loop - world)
+        corrected.append(abs(depth["estimated"][1] - world))
+        predicted.append(abs(open_loop - world))
         assert entry["drawn"]["correction"]["samples"] > 40
+    assert np.mean(corrected) < 0.8 * np.mean(predicted)
 
 
 @pytest.mark.slow

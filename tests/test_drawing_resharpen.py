@@ -156,3 +156,35 @@ def test_on_a_robot_the_operator_confirms_the_resharpening(monkeypatch):
     with pytest.raises(ResharpenStop, match="no terminal") as stop:
         operator_resharpens(3, "path c", "every 2 path(s)")
     assert stop.value.exit_code == 3
+
+
+def test_a_drawings_paths_start_where_the_last_ended():
+    import copy
+
+    from drawing_drake.drawing.draw import chain_run
+    from drawing_drake.scenario import LoadScenario
+    from tests.helpers import HARDWARE
+
+    home = [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]
+    end = [0.2, -1.2, 2.2, -2.6, -1.57, -0.6]
+    for filename, hardware in ((GAMMA50, False), (HARDWARE, True)):
+        scenario = LoadScenario(filename=filename)
+        scenario.robot.initial_position = list(home)
+        returns = []
+        for order in (1, 2, 3, 4):
+            this = copy.deepcopy(scenario)
+            chain_run(
+                this, scenario, None if order == 1 else end, order, 4, 2, None
+            )
+            assert this.robot.home_position == home
+            assert this.robot.initial_position == (home if order == 1 else end)
+            returns.append(this.motion.return_to_start)
+        # On a robot the arm goes home before a re-sharpening (after path
+        # 2 of every 2) and at the end; a simulated station never needs to.
+        assert returns == (
+            [False, True, False, True] if hardware else [None] * 4
+        )
+        this = copy.deepcopy(scenario)
+        chain_run(this, scenario, end, 2, 4, 0, 20e-6)
+        # A width-error threshold may call for a re-sharpening after any.
+        assert this.motion.return_to_start is (True if hardware else None)

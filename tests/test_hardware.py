@@ -313,8 +313,10 @@ def test_force_calibration_runs_on_the_hardware_scenario(blank_sheet, tmp_path):
     camera, _ = blank_sheet
     scenario = _scenario(camera)
     with EmulatorProcess(HARDWARE_MOTION + "\nworld: {theta: -2400.0}"):
+        # One place's sweep presses over the whole force range the fit
+        # needs; a second would only repeat it (and take 10 s more).
         fit = calibrate_force(
-            scenario, tmp_path / "force", places=[(0.08, 0.06), (0.12, 0.09)]
+            scenario, tmp_path / "force", places=[(0.10, 0.075)]
         )
     # The emulated paper's stiffness, learned through RTDE.
     assert fit["theta"] == pytest.approx(-2400.0, rel=0.05)

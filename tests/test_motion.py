@@ -191,3 +191,23 @@ def test_measured_psi_reads_the_plans_psi_when_the_run_leans_the_other_way():
     rows = measured_rows(scenario, plan, pose, np.zeros((len(plan), 6)))
     assert rows["psi"] == pytest.approx(plan.psi, abs=1e-6)
     assert rows["x"] == pytest.approx(plan.x, abs=1e-6)
+
+
+def test_a_chained_run_returns_home_not_to_its_start():
+    # A drawing's path starts where the last ended, over the sheet; home is
+    # where the drawing started: the return ends there.
+    base = arm_layout(LoadScenario(filename=HARDWARE))
+    over = joints_along(base, [[0.05, 0.05, 0.01]], [0.3], ["over"])[0]
+    layout = dataclasses.replace(
+        base, initial_position=over, home_position=base.initial_position
+    )
+    assert layout.return_to_start
+    trajectory = plan_to_joint_trajectory(_circle_plan(), layout)
+    assert trajectory.q[0] == pytest.approx(over)
+    assert trajectory.q[-1] == pytest.approx(base.initial_position)
+    # Its approach is the short move from there, not from home.
+    home_start = plan_to_joint_trajectory(_circle_plan(), base)
+    assert trajectory.touch_down_start <= home_start.touch_down_start
+    assert np.max(_approach_travel(trajectory)) < np.max(
+        _approach_travel(home_start)
+    )

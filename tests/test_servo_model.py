@@ -287,3 +287,34 @@ def test_the_feedforward_cancels_servojs_lag():
         )
     assert errors["0.0"] == pytest.approx(2.5e-3, rel=0.1)
     assert errors["null"] < 0.25e-3
+
+
+def test_a_run_starts_its_arm_at_rest_where_it_is_placed():
+    # The run's start: the world's noise drawn, then the arm placed. The
+    # other way round SetRandomContext set the servo's latency and
+    # low-pass back to zero joints and flung the arm about for 0.5 s.
+    import types
+
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from drawing_drake.run.loop import _start_simulation
+
+    scenario, station = _station(PRESET.read_text())
+    q = np.asarray(scenario.robot.initial_position, float) + 0.2
+    builder = DiagramBuilder()
+    builder.AddSystem(station)
+    source = builder.AddSystem(ConstantVectorSource(q))
+    builder.Connect(
+        source.get_output_port(), station.GetInputPort(ports.POSITION_COMMANDED)
+    )
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    run = types.SimpleNamespace(station=station, diagram=diagram)
+    _start_simulation(run, context, types.SimpleNamespace(q=[q]), seed=3)
+    simulator.AdvanceTo(0.1)
+    measured = station.GetOutputPort(ports.POSITION_MEASURED).Eval(
+        station.GetMyContextFromRoot(context)
+    )
+    np.testing.assert_allclose(measured, q, atol=1e-3)

@@ -219,6 +219,33 @@ def resharpen_reasons(
     return tuple(reasons)
 
 
+def chain_run(
+    this: Scenario,
+    scenario: Scenario,
+    start,
+    order: int,
+    count: int,
+    resharpen_every: int,
+    resharpen_error: float | None,
+) -> None:
+    """Make path ``order`` (1..``count``)'s scenario ``this`` start where
+    the last path's run ended (``start``, joints in rad; None: the
+    drawing's ``robot.initial_position``), home at the drawing's start.
+    On a robot only the last path, and a path a re-sharpening may follow,
+    return home (``motion.return_to_start``): the operator re-sharpens
+    with the arm there."""
+    home = scenario.robot.home_position or scenario.robot.initial_position
+    this.robot.home_position = [float(v) for v in home]
+    if start is not None:
+        this.robot.initial_position = [float(v) for v in start]
+    if isinstance(scenario.driver, Ur5eRtdeDriver):
+        this.motion.return_to_start = bool(
+            order == count
+            or resharpen_error is not None
+            or (resharpen_every and order % resharpen_every == 0)
+        )
+
+
 class ResharpenStop(InputError):
     """A robot's drawing stopped where the pencil needed re-sharpening and
     no operator could confirm it; the paths drawn so far are kept."""
@@ -308,7 +335,7 @@ def draw_drawing(
     rules = drawing.rules
     fit = WearFit(K_d=float(scenario.planning_model.K_d))
     estimate = float(scenario.tool.d0)
-    carried = None
+    carried = start = None
     for k, (path, name) in enumerate(zip(plan.paths, run_dirs, strict=True), 1):
         previous = drawing.paths[-1] if drawing.paths else None
         reasons = resharpen_reasons(
@@ -331,6 +358,10 @@ def draw_drawing(
             fit.sharpened()
         this = copy.deepcopy(scenario)
         this.tool.d0 = estimate
+        chain_run(
+            this, scenario, start, k, len(plan.paths), resharpen_every,
+            resharpen_error,
+        )  # fmt: skip
         # The view is the user's once the first path has aimed it.
         this.visualization.aim_camera &= k == 1
         if rules.refit_wear:
@@ -417,7 +448,7 @@ def draw_drawing(
             if drawing.sheet is None
             else np.minimum(drawing.sheet, canvas)
         )
-        estimate, carried = after, run
+        estimate, carried, start = after, run, run.end_position
         if progress is not None:
             progress(drawing)
     return drawing

@@ -157,8 +157,8 @@ def check_plan(
             f"the motion around the plan turns joint {i} at {joint:.2f} "
             f"rad/s at t = {trajectory.t[k]:.3f} s, over "
             f"driver.max_joint_speed = {driver.max_joint_speed:.2f} rad/s; "
-            "lengthen motion.approach_time or slow the plan; nothing was "
-            "sent."
+            "slow the plan (or lengthen motion.touch_down_time and "
+            "lift_off_time); nothing was sent."
         )
     return PlanCheck(
         duration=float(trajectory.t[-1]),

@@ -90,12 +90,16 @@ class ArmLayout:
       motion: the approach around the plan: ``approach_time``,
         ``touch_down_time``, ``lift_off_time`` (s) and ``hover_height``
         (m), as a scenario's ``motion`` holds them.
-      return_to_start: end the run back at ``initial_position`` (a real
-        arm, which the next run finds where this one left it; a simulated
+      return_to_start: end the run back at ``home_position`` (a real arm,
+        which the next run finds where this one left it; a simulated
         station starts every run afresh).
-      return_speed: the joint speed (rad/s) the return may reach (the
-        driver's ``max_joint_speed``): it takes as long as that needs, at
-        least ``motion.lift_off_time``.
+      home_position: where a run returns to; None: ``initial_position``.
+        A drawing's paths start where the last one ended, home where the
+        drawing started.
+      joint_speed: the joint speed (rad/s) the approach and the return may
+        reach (the driver's ``max_joint_speed``): each takes as long as
+        that needs, at least ``motion.approach_time`` and
+        ``motion.lift_off_time``.
       lean_symmetry: let a run turn the lean by the tip's symmetry where
         that saves joint travel (``lean_offset``); off for a tool that is
         not symmetric about the paper normal.
@@ -107,13 +111,22 @@ class ArmLayout:
     initial_position: np.ndarray
     motion: object
     return_to_start: bool = False
-    return_speed: float = kinematics.VELOCITY_LIMIT
+    joint_speed: float = kinematics.VELOCITY_LIMIT
     lean_symmetry: bool = True
+    home_position: np.ndarray | None = None
+
+    @property
+    def home(self) -> np.ndarray:
+        """``home_position``, or the start without one (rad)."""
+        if self.home_position is None:
+            return self.initial_position
+        return self.home_position
 
 
 def arm_layout(scenario) -> ArmLayout:
     """A scenario's ``ArmLayout``: its robot, paper, holder, tool and
-    motion; a ``!Ur5eRtdeDriver`` scenario's run returns to its start."""
+    motion; a ``!Ur5eRtdeDriver`` scenario's run returns home unless
+    ``motion.return_to_start`` says otherwise."""
     from drawing_drake.scenario import Ur5eRtdeDriver
 
     hardware = isinstance(scenario.driver, Ur5eRtdeDriver)
@@ -130,8 +143,17 @@ def arm_layout(scenario) -> ArmLayout:
             scenario.robot.initial_position, dtype=float
         ),
         motion=scenario.motion,
-        return_to_start=hardware,
-        return_speed=(
+        return_to_start=(
+            hardware
+            if scenario.motion.return_to_start is None
+            else bool(scenario.motion.return_to_start)
+        ),
+        home_position=(
+            None
+            if scenario.robot.home_position is None
+            else np.asarray(scenario.robot.home_position, dtype=float)
+        ),
+        joint_speed=(
             scenario.driver.max_joint_speed
             if hardware
             else kinematics.VELOCITY_LIMIT
@@ -224,7 +246,7 @@ def _start_travel(plan: Plan, layout: ArmLayout, headings) -> float:
         return math.inf
     travel = float(np.max(np.abs(q[0] - start)))
     if layout.return_to_start:
-        travel += float(np.max(np.abs(q[-1] - start)))
+        travel += float(np.max(np.abs(q[-1] - layout.home)))
     return travel
 
 
@@ -359,12 +381,14 @@ def plan_to_joint_trajectory(plan: Plan, layout: ArmLayout) -> JointTrajectory:
         for q_k, label in zip(q_part, part_labels, strict=True):
             kinematics.check_joint_limits(q_k, label)
 
-    q_approach = _joint_move(q_start, q_hover, approach, dt)[:-1]
+    q_approach = _joint_move(
+        q_start, q_hover, approach, dt, speed=layout.joint_speed
+    )[:-1]
     _check_clear_of_paper(q_approach, layout, "the approach")
     parts = [q_approach, q_down, q_draw, q_up]
     if layout.return_to_start:
         q_back = _joint_move(
-            q_up[-1], q_start, up, dt, speed=layout.return_speed
+            q_up[-1], layout.home, up, dt, speed=layout.joint_speed
         )[1:]
         _check_clear_of_paper(q_back, layout, "the return to the start")
         parts.append(q_back)

@@ -209,11 +209,17 @@ def draw_stroke(
         run_diagram.measurement.GetMyContextFromRoot(context)
     )
     replans, estimate = [], None
+    end_position = trajectory.q[-1].copy()
     if replanner is not None:
         replanner_context = replanner.GetMyContextFromRoot(context)
         plan = replanner.commanded_plan(replanner_context)
         replans = replanner.replans(replanner_context)
         estimate = replanner.estimate(replanner_context)
+        end_position = np.array(
+            replanner.GetOutputPort("position_commanded").Eval(
+                replanner_context
+            )
+        )
     done = _first(plan, reached)
     ref = _first(reference, reached)
     if stopped:
@@ -255,6 +261,7 @@ def draw_stroke(
         draw_wall_time=marks.get("last", wall_time) - marks.get("first", 0.0),
         replans=replans,
         surface_estimate=estimate,
+        end_position=None if stopped else end_position,
     )
     return _stopped(run, keep_stopped, notes) if stopped else run
 
@@ -282,9 +289,14 @@ def make_replanner(scenario, plan, reference, trajectory, config):
 
 
 def _start_simulation(run_diagram, context, trajectory, seed: int) -> None:
-    """The arm at the trajectory's first joints, and the world's noise."""
-    start_arm_at(run_diagram.station, context, trajectory.q[0])
+    """The world's noise, and the arm at the trajectory's first joints.
+
+    In that order: ``SetRandomContext`` sets every state that is not
+    random to its default, the servo's latency and low-pass to zero
+    joints, which flung the arm about for its first 0.5 s (its tip to
+    0.75 m up) when they came after the arm was placed."""
     run_diagram.diagram.SetRandomContext(context, RandomGenerator(seed))
+    start_arm_at(run_diagram.station, context, trajectory.q[0])
 
 
 def _advance(

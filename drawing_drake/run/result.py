@@ -32,6 +32,8 @@ class Run:
         (empty open loop).
       surface_estimate: a closed-loop run's estimate of the plane at its
         end (``surface_estimate.SurfaceEstimate``), None open loop.
+      end_position: the arm's last joint command (rad, 6), where the next
+        run may start; None for a run that did not end.
     """
 
     log: RunLog | None
@@ -53,6 +55,7 @@ class Run:
     draw_wall_time: float = 0.0
     replans: list = dc.field(default_factory=list)
     surface_estimate: object = None
+    end_position: np.ndarray | None = None
 
 
 class RunStopped(InputError):

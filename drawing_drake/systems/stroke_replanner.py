@@ -479,11 +479,11 @@ class StrokeReplanner(LeafSystem):
         layout = self._layout
         back = self._return_start
         if j >= back:
-            # The return to the start, from where the lift-off ended.
+            # The return home, from where the lift-off ended.
             blend = quintic_blend((j - back + 1) / (len(held.q) - back))
             joints = held.q.copy()
             lifted = held.q[back - 1]
-            joints[j] = lifted + blend * (layout.initial_position - lifted)
+            joints[j] = lifted + blend * (layout.home - lifted)
             return dc.replace(held, q=joints, dirty_from=j + 1)
         if i < n:
             ref = self._reference
