@@ -9,7 +9,6 @@ interactive terminal unless ``progress=False``.
 """
 
 import concurrent.futures as futures
-import multiprocessing
 import sys
 
 from drawing_drake.errors import InputError
@@ -18,18 +17,6 @@ from drawing_drake.errors import InputError
 CLUSTER_EXTRA = "pip install 'drawing-drake[cluster]'"
 #: How long to wait for a Dask scheduler to answer.
 CONNECT_TIMEOUT = "10s"
-#: Imported once by the fork server, so that each worker starts warm.
-WORKER_PRELOAD = ["drawing_drake.run", "drawing_drake.diagnosis.runs"]
-
-
-def _worker_context():
-    """Workers forked from a fork server, not from this process: a fork of
-    a process with threads (OpenCV's pool, a Meshcat server, an earlier
-    pool's own) can leave a lock held in the child, and the pool then
-    waits forever."""
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(WORKER_PRELOAD)
-    return context
 
 
 def check_parallel(jobs: int, scheduler: str | None) -> None:
@@ -79,9 +66,7 @@ def run_all(
                 bar.update()
             return results
         workers = min(jobs, len(work))
-        with futures.ProcessPoolExecutor(
-            max_workers=workers, mp_context=_worker_context()
-        ) as pool:
+        with futures.ProcessPoolExecutor(max_workers=workers) as pool:
             pending = {
                 pool.submit(function, job): k for k, job in enumerate(work)
             }
