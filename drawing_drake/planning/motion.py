@@ -28,7 +28,7 @@ IK_TOLERANCE = 1e-8
 #: Fraction of the joint speed limit a trajectory may use.
 SPEED_MARGIN = 0.9
 #: Plan samples the lean's symmetry is judged on (``lean_offset``).
-SYMMETRY_SAMPLES = 16
+SYMMETRY_SAMPLES = 8
 #: The joint travel (rad) the symmetry must save to be used.
 SYMMETRY_SAVING = 1e-3
 

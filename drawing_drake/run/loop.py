@@ -237,7 +237,11 @@ def draw_stroke(
         reference=ref,
         plan=done,
         measured=measured_rows(
-            scenario, done, samples["pose"], samples["wrench"]
+            scenario,
+            done,
+            samples["pose"],
+            samples["wrench"],
+            trajectory.lean_offset,
         ),
         canvas=image,
         H_paper_from_image=H,
@@ -412,7 +416,13 @@ def replay_pose(scenario: Scenario, plan: Plan) -> np.ndarray:
     samples = logged_samples(
         run_diagram, context, trajectory.t[first : last + 1], trajectory.dt
     )
-    return measured_rows(scenario, plan, samples["pose"], samples["wrench"])
+    return measured_rows(
+        scenario,
+        plan,
+        samples["pose"],
+        samples["wrench"],
+        trajectory.lean_offset,
+    )
 
 
 def carry_wear(scenario: Scenario, previous: Run) -> Scenario:

@@ -5,23 +5,34 @@ import math
 import numpy as np
 
 from drawing_drake import frames
-from drawing_drake.planning.motion import arm_layout, run_headings
+from drawing_drake.planning.motion import (
+    arm_layout,
+    plan_headings,
+    run_headings,
+)
 from drawing_drake.planning.plan import Plan
 from drawing_drake.scenario import Scenario
 
 
-def measured_rows(scenario: Scenario, plan: Plan, pose, wrench) -> dict:
+def measured_rows(
+    scenario: Scenario, plan: Plan, pose, wrench, lean_offset=None
+) -> dict:
     """``measured.csv`` columns from TCP poses and wrenches in B.
 
     x, y, z: the TCP in P; psi: the plan's psi corrected by how far the
-    measured lean turned from the commanded one; force: the wrench's
-    component along P's normal (N, positive when pressing).
+    measured lean turned from the commanded one (the run's: the plan's
+    turned by ``lean_offset``, rad; None: ``motion.lean_offset``'s);
+    force: the wrench's component along P's normal (N, positive when
+    pressing).
     """
     X_WB = scenario.robot.X_WB.GetDeterministicValue()
     X_WP = scenario.paper.X_WP.GetDeterministicValue()
     X_PB = X_WP.inverse() @ X_WB
     normal_B = (X_WB.inverse() @ X_WP).rotation().matrix()[:, 2]
-    commanded = run_headings(plan, arm_layout(scenario))
+    if lean_offset is None:
+        commanded = run_headings(plan, arm_layout(scenario))
+    else:
+        commanded = plan_headings(plan, scenario.tool.gamma) + lean_offset
     xyz = np.zeros((len(plan), 3))
     psi = np.zeros(len(plan))
     for i in range(len(plan)):
