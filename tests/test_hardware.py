@@ -26,7 +26,12 @@ from drawing_drake.measurement.photograph import photograph
 from drawing_drake.planning.nominal import nominal_plan
 from drawing_drake.planning.plan import write_plan
 from drawing_drake.run import calibrate_camera, draw_stroke
-from drawing_drake.runlog import read_run, write_camera_yaml, write_run
+from drawing_drake.runlog import (
+    REQUIRED_FILES,
+    read_run,
+    write_camera_yaml,
+    write_run,
+)
 from drawing_drake.scenario import LoadScenario
 from drawing_drake.stroke import line_stroke
 from tests.helpers import HARDWARE, HARDWARE_MOTION, IDEAL_SENSOR, dry_run
@@ -383,16 +388,7 @@ def test_the_paper_experiment_runs_one_gamma_on_the_hardware_scenario(
     # Iteration 1's estimates, as in simulation: widths within 0.1 mm.
     error = np.nanmean(np.abs(widths - run.reference.width))
     assert error < 0.1e-3
-    assert {p.name for p in directory.iterdir()} >= {
-        MANIFEST,
-        "run.yaml",
-        "reference.csv",
-        "plan.csv",
-        "measured.csv",
-        "canvas.png",
-        "camera.yaml",
-        "widths.csv",
-    }
+    assert {p.name for p in directory.iterdir()} >= {MANIFEST, *REQUIRED_FILES}
 
 
 def test_the_run_zeroes_the_wrist_sensor_above_the_paper(blank_sheet):
