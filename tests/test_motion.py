@@ -188,7 +188,9 @@ def test_measured_psi_reads_the_plans_psi_when_the_run_leans_the_other_way():
             for q in draw
         ]
     )
-    rows = measured_rows(scenario, plan, pose, np.zeros((len(plan), 6)))
+    rows = measured_rows(
+        scenario, plan, pose, np.zeros((len(plan), 6)), trajectory.lean_offset
+    )
     assert rows["psi"] == pytest.approx(plan.psi, abs=1e-6)
     assert rows["x"] == pytest.approx(plan.x, abs=1e-6)
 

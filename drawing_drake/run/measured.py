@@ -6,22 +6,20 @@ import numpy as np
 
 from drawing_drake import frames
 from drawing_drake.planning.motion import (
-    arm_layout,
     plan_headings,
-    run_headings,
 )
 from drawing_drake.planning.plan import Plan
 from drawing_drake.scenario import Scenario
 
 
 def measured_rows(
-    scenario: Scenario, plan: Plan, pose, wrench, lean_offset=None
+    scenario: Scenario, plan: Plan, pose, wrench, lean_offset: float
 ) -> dict:
     """``measured.csv`` columns from TCP poses and wrenches in B.
 
     x, y, z: the TCP in P; psi: the plan's psi corrected by how far the
     measured lean turned from the commanded one (the run's: the plan's
-    turned by ``lean_offset``, rad; None: ``motion.lean_offset``'s);
+    turned by its ``JointTrajectory.lean_offset``, rad);
     force: the wrench's component along P's normal (N, positive when
     pressing).
     """
@@ -29,10 +27,7 @@ def measured_rows(
     X_WP = scenario.paper.X_WP.GetDeterministicValue()
     X_PB = X_WP.inverse() @ X_WB
     normal_B = (X_WB.inverse() @ X_WP).rotation().matrix()[:, 2]
-    if lean_offset is None:
-        commanded = run_headings(plan, arm_layout(scenario))
-    else:
-        commanded = plan_headings(plan, scenario.tool.gamma) + lean_offset
+    commanded = plan_headings(plan, scenario.tool.gamma) + lean_offset
     xyz = np.zeros((len(plan), 3))
     psi = np.zeros(len(plan))
     for i in range(len(plan)):
