@@ -156,11 +156,11 @@ def _zero_of(residual, run) -> float:
     return float(np.sum(residual[valid]) / (valid.sum() + gap.WINDOW))
 
 
-def _zero_penalty(zero: float) -> float:
-    """The residual the fit adds for a run's ``zero``: its square is the
-    zero's squared error over the tare's, in the units of the run's own
-    squared residuals (sigma^2 zero^2 / tau^2)."""
-    return float(np.sqrt(gap.WINDOW) * zero)
+def _zero_penalty(zero):
+    """The residual the fit adds for a run's ``zero`` (or an array of
+    them): its square is the zero's squared error over the tare's, in the
+    units of the run's own squared residuals (sigma^2 zero^2 / tau^2)."""
+    return np.sqrt(gap.WINDOW) * zero
 
 
 def sensor_zero(fit: "StageFit", run) -> float:
@@ -340,12 +340,12 @@ def _solve(problem, x0, free, variants, depth, runs, replays):
             depth,
         )
 
+    pooled = _PooledRuns(runs) if stage == "force" else None
+
     def everything(x):
         fit = make(x)
         if stage == "force":
-            return np.concatenate(
-                [_force_fit_residual(fit, run) for run in runs]
-            )
+            return _force_fit_residual(fit, pooled)
         parts = [
             residual(fit, run, None if replays is None else replays[k])
             for k, run in enumerate(runs)
@@ -383,12 +383,32 @@ def _solve(problem, x0, free, variants, depth, runs, replays):
     return make(solution.x), float(2.0 * solution.cost), len(solution.fun)
 
 
-def _force_fit_residual(fit, run) -> np.ndarray:
-    """What the force fit minimises for ``run``: its residual less its
-    sensor zero, and what that zero costs (``_zero_of``)."""
-    raw = run.force - predicted_force(fit, run)
-    zero = _zero_of(raw, run)
-    return np.append(raw - zero, _zero_penalty(zero))
+class _PooledRuns:
+    """Several runs' measured tips and forces as one run, so that a force
+    prediction is one vectorised call per evaluation, not one per run."""
+
+    def __init__(self, runs):
+        self.measured = np.concatenate([run.measured for run in runs])
+        self.force = np.concatenate([run.force for run in runs])
+        self.index = np.concatenate(
+            [np.full(len(run.force), k) for k, run in enumerate(runs)]
+        )
+        self.count = len(runs)
+        self.valid = np.isfinite(self.force)
+
+
+def _force_fit_residual(fit, pooled: _PooledRuns) -> np.ndarray:
+    """What the force fit minimises over the pooled runs: each run's
+    residual less its sensor zero, then what each zero costs
+    (``_zero_of``, ``_zero_penalty``)."""
+    raw = pooled.force - predicted_force(fit, pooled)
+    valid = pooled.valid & np.isfinite(raw)
+    sums = np.bincount(
+        pooled.index[valid], weights=raw[valid], minlength=pooled.count
+    )
+    counts = np.bincount(pooled.index[valid], minlength=pooled.count)
+    zeros = sums / (counts + gap.WINDOW)
+    return np.concatenate([raw - zeros[pooled.index], _zero_penalty(zeros)])
 
 
 #: The tracking prediction is linear in these, given the latency; the
