@@ -30,7 +30,7 @@ def lab_sets(tmp_path_factory):
 def test_the_labs_effect_free_runs_are_within_noise_on_force_and_width(
     lab_sets,
 ):
-    report = diagnose(lab_sets["none"], progress=False).report
+    report = diagnose(lab_sets["none"], jobs=2, progress=False).report
     per_signal = report["verdict"]["per_signal"]
     assert set(per_signal) == {"pose", "force", "width"}
     for signal in ("force", "width"):
@@ -65,7 +65,7 @@ def test_a_run_the_station_cannot_replay_is_noted_not_refused(lab_sets):
     # The tilted pencil's run: a round tip's wrist ignores psi.
     spun = next(r for r in runs if r.name.endswith("_g50"))
     _spin_the_pencil(spun)
-    report = diagnose(runs, progress=False).report
+    report = diagnose(runs, jobs=2, progress=False).report
     replayed = {r["name"]: r["replayed"] for r in report["runs"]}
     assert replayed[spun.name] is False
     assert sum(replayed.values()) == len(runs) - 1

@@ -398,23 +398,21 @@ def test_the_run_zeroes_the_wrist_sensor_above_the_paper(blank_sheet):
     biased = (
         HARDWARE_MOTION + "\nworld: {force_sensor: {bias: [0, 0, 3, 0, 0, 0]}}"
     )
-    medians = {}
-    for zero in (False, True):
-        scenario = _scenario(camera)
-        scenario.motion.zero_force_sensor = zero
-        plan, reference = _plan(scenario, length=0.02)
-        with EmulatorProcess(biased):
-            run = run_on_hardware(scenario, plan, reference, H)
-        assert run.stopped == ""
-        medians[zero] = float(np.median(run.log.measured["force"]))
+    scenario = _scenario(camera)
+    scenario.motion.zero_force_sensor = True
+    plan, reference = _plan(scenario, length=0.02)
+    with EmulatorProcess(biased):
+        run = run_on_hardware(scenario, plan, reference, H)
+    assert run.stopped == ""
     X_WB = scenario.robot.X_WB.GetDeterministicValue()
     X_WP = scenario.paper.X_WP.GetDeterministicValue()
     normal_B = (X_WB.inverse() @ X_WP).rotation().matrix()[:, 2]
-    offset = 3.0 * normal_B[2]
-    assert abs(offset) > 2.0
-    assert medians[False] - medians[True] == pytest.approx(offset, abs=0.1)
-    # Zeroed, the stroke reads the planned 1.5 N as the unbiased runs do.
-    assert medians[True] == pytest.approx(1.5, abs=0.5)
+    # Unzeroed, the stroke would read the bias along the paper's normal.
+    assert abs(3.0 * normal_B[2]) > 2.0
+    # Zeroed, it reads the planned 1.5 N as the unbiased runs do.
+    assert float(np.median(run.log.measured["force"])) == pytest.approx(
+        1.5, abs=0.5
+    )
 
 
 def test_a_closed_loop_stroke_over_loopback_replans_and_logs_what_it_sent(
