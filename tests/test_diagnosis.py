@@ -159,12 +159,20 @@ def _runs_at_speeds(width_kwargs, noise=2e-6, seed=0):
     return runs
 
 
-def test_the_wear_laws_speed_power_is_recovered():
+def test_the_wear_law_is_a_power_of_the_speed_or_of_the_force():
     runs = _runs_at_speeds({"speed_exponent": 1.0})
     fit = fitting.fit_stage("width", ["wear_law"], runs)
     params = fit.effect_params(catalog.BY_NAME["wear_law"])
+    assert params["law"] == "speed_power"
     assert params["speed_exponent"] == pytest.approx(1.0, abs=0.05)
-    assert params["force_exponent"] == pytest.approx(1.0, abs=0.1)
+    assert params["force_exponent"] == 1.0
+    fit = fitting.fit_stage(
+        "width", ["wear_law"], _runs_with(width_kwargs={"force_exponent": 1.5})
+    )
+    params = fit.effect_params(catalog.BY_NAME["wear_law"])
+    assert params["law"] == "force_power"
+    assert params["force_exponent"] == pytest.approx(1.5, abs=0.1)
+    assert params["speed_exponent"] == 0.0
 
 
 @pytest.mark.slow

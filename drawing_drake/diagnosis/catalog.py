@@ -120,6 +120,7 @@ CATALOG = (
         (0.2, -2.0),
         (6.0, 5.0),
         (0.1, 0.1),
+        variants=("force_power", "speed_power"),
     ),
     Effect(
         "tip_offset",
@@ -157,7 +158,14 @@ FIXED_IN_VARIANT = {
         "bump_x",
         "bump_y",
         "bump_radius",
-    )
+    ),
+    # A wear law in a power of the force or of the speed, not of both:
+    # with both free, folds of five runs traded one exponent for the other
+    # (on the lab world's F v set, F^1.3 v^1.1 without one run, F^0.85
+    # v^0.83 without another), and the information criterion, blind to
+    # how correlated a width residual is, chose both on most folds.
+    ("wear_law", "force_power"): ("speed_exponent",),
+    ("wear_law", "speed_power"): ("force_exponent",),
 }
 #: In the catalogue but acting on the planning model only: the world always
 #: deposits the swept ellipse, so it is reported as the planning model's gap.
@@ -373,6 +381,8 @@ def effect_world_params(effect: Effect, values, variant, nominal) -> dict:
             "curvature": p["curvature"],
             "bumps": bumps,
         }
+    if effect.name == "wear_law":
+        return {"law": variant, **p}
     return p
 
 
