@@ -209,6 +209,23 @@ def _why_within(signal: str, g: dict) -> str:
     return "; ".join(parts) or "significant"
 
 
+def _detection(g) -> list[str]:
+    """How a gap its own scatter could not detect was detected."""
+    if not g.get("detected_by"):
+        return []
+    if g.get("detected_z") is not None:
+        return [
+            f"The sensor's noise hides the gap in its own scatter; held out, "
+            f"the residual follows {g['detected_by']}'s prediction by "
+            f"{g['detected_z']:.1f} standard errors, which noise does not."
+        ]
+    return [
+        "The gap varies too much from stroke to stroke for its own scatter "
+        "to tell it from noise; that the effect shrinks it on held-out runs "
+        "does."
+    ]
+
+
 def advice(report: dict) -> str:
     """The report's plain-language paragraph."""
     verdict = report["verdict"]
@@ -244,12 +261,7 @@ def advice(report: dict) -> str:
                 f"{detail['stage']} stage) is explained by {names}: adding "
                 f"it shrinks the held-out gap by {detail['shrink']:.0%}."
             )
-            if report["gap"][signal].get("detected_by"):
-                sentences.append(
-                    "The gap varies too much from stroke to stroke for its "
-                    "own scatter to tell it from noise; that the effect "
-                    "shrinks it on held-out runs does."
-                )
+            sentences += _detection(report["gap"][signal])
             left = detail["heldout_gap_after"]
             if detail.get("after_reason"):
                 tolerance = report["gap"][signal]["tolerance"]
@@ -291,4 +303,5 @@ def advice(report: dict) -> str:
                 "catalogue: compare where it lies along the strokes (the "
                 "spans above) with what changes there."
             )
+            sentences += _detection(report["gap"][signal])
     return " ".join(sentences)

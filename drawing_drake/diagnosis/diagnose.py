@@ -308,12 +308,21 @@ def _simplest_first(ranking, nominal, before, tolerance):
 
 def _ranking(stage, candidates, data, nominal, tolerance) -> list:
     """Each candidate effect cross-validated on ``data`` (runs, replays,
-    folds), best first (``_simplest_first``)."""
+    folds), best first (``_rank``)."""
     runs, replays, folds = data
+    cvs = [
+        (name, cross_validate(stage, [name], runs, replays, folds))
+        for name in candidates
+    ]
+    return _rank(cvs, nominal, tolerance)
+
+
+def _rank(cvs, nominal, tolerance) -> list:
+    """(name, CrossValidation) pairs scored against ``nominal``'s held-out
+    gap, best first (``_simplest_first``)."""
     before = nominal.pooled()
     ranking = []
-    for name in candidates:
-        cv = cross_validate(stage, [name], runs, replays, folds)
+    for name, cv in cvs:
         after = cv.pooled()
         value = gap.shrink(before["gap"], after["gap"])
         effect = catalog.BY_NAME[name]
@@ -331,6 +340,49 @@ def _ranking(stage, candidates, data, nominal, tolerance) -> list:
     return _simplest_first(ranking, nominal, before, tolerance)
 
 
+def _pairs(nominal, cv) -> list:
+    """``gap.pair`` of each run's held-out residual, nominal and ``cv``'s."""
+    return [
+        gap.pair(before, after, stats.noise_variance)
+        for before, after, stats in zip(
+            nominal.residuals, cv.residuals, cv.stats, strict=True
+        )
+    ]
+
+
+def _paired_detection(ranking, nominal, tolerance):
+    """A gap the window's block scatter cannot detect under a noisy sensor,
+    detected by an effect's held-out prediction (``gap.pair``): the
+    candidate whose prediction the held-out nominal residual follows by
+    the most standard errors, when that is over ``gap.DETECT_Z`` and the
+    mean square it removes is material. The gap is then what that effect
+    removes plus what it leaves, and every effect is measured against it
+    on the same samples, the noise cancelled (``gap.paired_after``).
+
+    Returns (its name, its pooled pairing, the nominal CrossValidation with
+    that gap, a function giving any effect's CrossValidation against it),
+    or None."""
+    pairs = {entry["name"]: _pairs(nominal, entry["cv"]) for entry in ranking}
+    figures = {name: gap.paired_pooled(p) for name, p in pairs.items()}
+    name = max(figures, key=lambda n: figures[n]["z"])
+    best = figures[name]
+    if not (
+        best["z"] > gap.DETECT_Z
+        and best["removed"] > 0
+        and math.sqrt(best["removed"]) > tolerance
+    ):
+        return None
+    before = dc.replace(
+        nominal, stats=gap.paired_before(nominal.stats, pairs[name])
+    )
+
+    def against(cv):
+        stats = gap.paired_after(before.stats, cv.stats, _pairs(nominal, cv))
+        return cv if stats is None else dc.replace(cv, stats=stats)
+
+    return name, best, before, against
+
+
 def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
     """One stage's nominal gap, its significance and, when significant,
     the ranked effects and the choice; ``data`` is (runs, replays, folds),
@@ -345,6 +397,7 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
         "status": "within_noise",
         "reason": None,
         "detected_by": None,
+        "detected_z": None,
     }
     if data is None:
         nan = math.nan
@@ -382,6 +435,7 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
         reason=judged["reason"],
     )
     ranking = None
+    against = None
     if not judged["significant"]:
         if ripple["counts"]:
             # No catalogued effect acts finer than the window.
@@ -389,15 +443,42 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
                 significant=True, status="unexplained", reason="ripple"
             )
             return result
-        if not (judged["material"] and candidates):
+        if not candidates:
             return result
         ranking = _ranking(stage, candidates, data, nominal, tolerance)
         low = gap.bootstrap_shrink(nominal.stats, ranking[0]["cv"].stats)[0]
-        if low < DETECTED_SHRINK:
-            return result
-        result.update(
-            significant=True, reason=None, detected_by=ranking[0]["name"]
-        )
+        if judged["material"] and low >= DETECTED_SHRINK:
+            result.update(
+                significant=True, reason=None, detected_by=ranking[0]["name"]
+            )
+        else:
+            paired = _paired_detection(ranking, nominal, tolerance)
+            if paired is None:
+                return result
+            name, figures, nominal, against = paired
+            before = nominal.pooled()
+            ranking = _rank(
+                [(entry["name"], against(entry["cv"])) for entry in ranking],
+                nominal,
+                tolerance,
+            )
+            result.update(
+                nominal=nominal,
+                final=nominal,
+                before=before,
+                floor=max(before["resolvable"], tolerance),
+                gap_interval=gap.bootstrap_gap(nominal.stats),
+                significant=True,
+                judged={
+                    "detectable": True,
+                    "material": True,
+                    "significant": True,
+                    "reason": None,
+                },
+                reason=None,
+                detected_by=name,
+                detected_z=figures["z"],
+            )
     if not candidates:
         result["status"] = "unexplained"
         return result
@@ -419,6 +500,8 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
                 cv = cross_validate(
                     stage, [first, second], runs, replays, folds
                 )
+                if against is not None:
+                    cv = against(cv)
                 pairs.append((cv.pooled()["gap"], [first, second], cv))
         if pairs:
             value, names, cv = min(pairs, key=lambda p: p[0])

@@ -260,6 +260,118 @@ def pooled(stats: list[ResidualStats]) -> dict:
     }
 
 
+@dc.dataclass
+class PairedStats:
+    """One run's held-out residual without and with an effect, on the same
+    samples: per block of ``2 WINDOW`` of their moving averages m and m',
+    the sums of ``|m|^2 - |m'|^2`` (the mean square the effect removes), of
+    ``m . (m - m')`` (the nominal residual along the effect's own
+    prediction) and of ``|m'|^2`` less its noise (what the effect leaves,
+    as ``ResidualStats.block_sums``), and how many samples."""
+
+    removed_sums: tuple
+    projection_sums: tuple
+    left_sums: tuple
+    counts: tuple
+
+
+def pair(nominal_residual, effect_residual, effect_noise) -> PairedStats:
+    """PairedStats of one run's two residuals ((N,) or (N, k), NaN
+    skipped); ``effect_noise``: the effect residual's
+    ``ResidualStats.noise_variance``."""
+    averages = [
+        _moving_average(
+            np.reshape(np.asarray(r, float), (len(r), -1)), WINDOW, True
+        )
+        for r in (nominal_residual, effect_residual)
+    ]
+    (m0, _), (m1, n1) = averages
+    kept = np.all(np.isfinite(m0) & np.isfinite(m1), axis=1)
+    m0, m1 = m0[kept], m1[kept]
+    rows = {
+        "removed": np.sum(m0**2 - m1**2, axis=1),
+        "projection": np.sum(m0 * (m0 - m1), axis=1),
+        "left": np.sum(m1**2, axis=1) - effect_noise / n1[kept, 0],
+    }
+    block = 2 * WINDOW
+    edges = range(0, int(kept.sum()), block)
+    sums = {
+        key: tuple(float(np.sum(row[i : i + block])) for i in edges)
+        for key, row in rows.items()
+    }
+    return PairedStats(
+        sums["removed"],
+        sums["projection"],
+        sums["left"],
+        tuple(len(rows["left"][i : i + block]) for i in edges),
+    )
+
+
+def paired_pooled(pairs: list[PairedStats]) -> dict:
+    """Over several runs: ``removed``, the mean square an effect removes
+    from the held-out residuals (their noise, the same in both, cancels);
+    ``left``, the systematic mean square it leaves; and ``z``, how many
+    standard errors the nominal residual's mean projection on the effect's
+    prediction lies above 0. Held out, an effect fitted to noise predicts
+    nothing of the other runs' noise: its projection scatters about 0 (0
+    too without two blocks)."""
+    counts = np.concatenate([p.counts for p in pairs]).astype(float)
+    total = float(np.sum(counts))
+    if total == 0 or len(counts) < 2:
+        return {"removed": 0.0, "left": 0.0, "z": 0.0}
+
+    def mean(key):
+        return float(np.sum(np.concatenate([getattr(p, key) for p in pairs])))
+
+    sums = np.concatenate([p.projection_sums for p in pairs])
+    projection = float(np.sum(sums)) / total
+    scatter = np.sum((sums - projection * counts) ** 2)
+    error = math.sqrt(scatter * len(sums) / (len(sums) - 1)) / total
+    return {
+        "removed": mean("removed_sums") / total,
+        "left": mean("left_sums") / total,
+        "z": projection / error if error > 0 else 0.0,
+    }
+
+
+def paired_before(nominal, pairs) -> list[ResidualStats]:
+    """The nominal runs' ResidualStats with the systematic mean square an
+    effect's pairing measured: what it removed plus what it left, the
+    latter raised to 0 where its pooled mean is under it (noise can read
+    what an effect leaves below 0)."""
+    shift = max(-paired_pooled(pairs)["left"], 0.0)
+    return [
+        dc.replace(
+            before,
+            block_sums=tuple(
+                removed + kept + shift * count
+                for removed, kept, count in zip(
+                    p.removed_sums, p.left_sums, p.counts, strict=True
+                )
+            ),
+            block_counts=p.counts,
+        )
+        for before, p in zip(nominal, pairs, strict=True)
+    ]
+
+
+def paired_after(before, effect, pairs) -> list[ResidualStats] | None:
+    """An effect's held-out ResidualStats (``effect``) against the
+    ``paired_before`` ones: their blocks less what the effect removes from
+    each (its ``pairs``); None where its samples are not the same."""
+    after = []
+    for stats, own, p in zip(before, effect, pairs, strict=True):
+        if p.counts != stats.block_counts:
+            return None
+        sums = np.subtract(stats.block_sums, p.removed_sums)
+        after.append(
+            dc.replace(
+                own, block_sums=tuple(sums.tolist()), block_counts=p.counts
+            )
+        )
+    return after
+
+
 def ripple(stats: list[ResidualStats], tolerance: float) -> dict:
     """Systematic structure finer than the window (module docstring):
     ``ratio``, the median over runs of the noise over ``NOISE_BLOCK``

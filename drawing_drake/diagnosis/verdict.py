@@ -36,6 +36,7 @@ def build_report(
             "significant": s["significant"],
             "ripple": s["ripple"],
             "detected_by": s["detected_by"],
+            "detected_z": s["detected_z"],
         }
         where_stages.append(
             {"stage": stage, "signal": signal, "significant": s["significant"]}
