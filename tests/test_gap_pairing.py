@@ -167,3 +167,50 @@ def test_the_advice_says_how_a_gap_under_noise_was_detected():
     assert "surface_height's prediction by 4.2 standard errors" in text
     report["gap"]["force"]["detected_z"] = None
     assert "varies too much from stroke to stroke" in advice(report)
+
+
+def test_the_advice_on_a_detected_gap_whose_rest_is_noise():
+    report = {
+        "verdict": {
+            "status": "unexplained",
+            "per_signal": {
+                "force": {
+                    "stage": "force",
+                    "status": "unexplained",
+                    "reason": None,
+                    "effects": [],
+                    "heldout_gap_before": 0.17,
+                    "heldout_gap_after": 0.17,
+                    "shrink": 0.0,
+                    "shrink_interval": [0.0, 0.0],
+                }
+            },
+        },
+        "gap": {
+            "force": {
+                "tolerance": 0.05,
+                "floor": 0.18,
+                "detected_by": "surface_height",
+                "detected_z": 4.6,
+            }
+        },
+        "effects": [
+            {
+                "name": "surface_height",
+                "signal": "force",
+                "chosen": False,
+                "shrink": 0.32,
+                "heldout_gap_after": 0.115,
+            }
+        ],
+        "arm": None,
+    }
+    text = advice(report)
+    assert "surface_height, shrinks it by only 32%" in text
+    assert "cannot tell whether it is all of the gap" in text
+    assert "outside the catalogue" not in text
+    # What it leaves is over the floor: look outside the catalogue.
+    report["effects"][0]["heldout_gap_after"] = 0.2
+    text = advice(report)
+    assert "outside the catalogue" in text
+    assert "cannot tell whether" not in text

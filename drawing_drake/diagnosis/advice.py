@@ -296,6 +296,27 @@ def advice(report: dict) -> str:
                 if ranked
                 else ""
             )
+            g = report["gap"][signal]
+            detector = [e for e in ranked if e["name"] == g.get("detected_by")]
+            if (
+                g.get("detected_z") is not None
+                and detector
+                and detector[0]["heldout_gap_after"] < g["floor"]
+            ):
+                # The effect that detected the gap under the noise leaves
+                # less than these runs resolve.
+                sentences.append(
+                    f"The {signal} gap ({size} systematic, at the "
+                    f"{detail['stage']} stage) is not explained{best}."
+                )
+                sentences += _detection(g)
+                sentences.append(
+                    f"What {g['detected_by']} leaves is within these runs' "
+                    "noise, so they cannot tell whether it is all of the "
+                    "gap: more runs, strokes that cross the effect more, or "
+                    "a quieter sensor would."
+                )
+                continue
             sentences.append(
                 f"The {signal} gap ({size} systematic, at the "
                 f"{detail['stage']} stage) is not explained by any "
@@ -303,5 +324,5 @@ def advice(report: dict) -> str:
                 "catalogue: compare where it lies along the strokes (the "
                 "spans above) with what changes there."
             )
-            sentences += _detection(report["gap"][signal])
+            sentences += _detection(g)
     return " ".join(sentences)
