@@ -100,6 +100,7 @@ def _force_stage(runs):
 
 def test_a_tilt_under_a_noisy_sensor_is_detected_by_the_surface_map():
     stage = _force_stage(_force_runs(0.003, seed=0))
+    assert stage["nominal"].white  # the sensor's noise is white
     assert stage["detected_by"] == "surface_height"
     assert stage["detected_z"] > gap.DETECT_Z
     assert stage["significant"]

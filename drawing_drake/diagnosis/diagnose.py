@@ -231,6 +231,8 @@ class CrossValidation:
       residuals: the held-out residual per run.
       fits: the fit per fold.
       full: the fit on all runs (for the reported parameters).
+      white: whether ``stats`` take the noise as white (the stage's
+        nominal residuals passed ``gap.noise_is_white``).
     """
 
     effects: tuple
@@ -238,12 +240,18 @@ class CrossValidation:
     residuals: list
     fits: list
     full: fitting.StageFit
+    white: bool = False
 
     def pooled(self) -> dict:
         return gap.pooled(self.stats)
 
 
-def cross_validate(stage, effects, runs, replays, folds) -> CrossValidation:
+def cross_validate(
+    stage, effects, runs, replays, folds, white=False
+) -> CrossValidation:
+    """Each run's residual held out of the fit of ``stage`` with
+    ``effects``, summarised with its noise as white (``white``,
+    ``gap.with_white_noise``) or estimated over blocks."""
     stats = [None] * len(runs)
     residuals = [None] * len(runs)
     fits = []
@@ -261,7 +269,9 @@ def cross_validate(stage, effects, runs, replays, folds) -> CrossValidation:
             residuals[k] = r
             stats[k] = gap.summarise(r)
     full = fitting.fit_stage(stage, effects, runs, replays)
-    return CrossValidation(tuple(effects), stats, residuals, fits, full)
+    if white:
+        stats = gap.with_white_noise(stats)
+    return CrossValidation(tuple(effects), stats, residuals, fits, full, white)
 
 
 def explains(before: float, after: dict, tolerance: float) -> bool:
@@ -311,7 +321,12 @@ def _ranking(stage, candidates, data, nominal, tolerance) -> list:
     folds), best first (``_rank``)."""
     runs, replays, folds = data
     cvs = [
-        (name, cross_validate(stage, [name], runs, replays, folds))
+        (
+            name,
+            cross_validate(
+                stage, [name], runs, replays, folds, white=nominal.white
+            ),
+        )
         for name in candidates
     ]
     return _rank(cvs, nominal, tolerance)
@@ -418,9 +433,13 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
         return result
     runs, replays, folds = data
     nominal = cross_validate(stage, [], runs, replays, folds)
+    ripple = gap.ripple(nominal.stats, tolerance)
+    if gap.noise_is_white(nominal.stats):
+        nominal = dc.replace(
+            nominal, stats=gap.with_white_noise(nominal.stats), white=True
+        )
     before = nominal.pooled()
     judged = gap.judge(before, tolerance)
-    ripple = gap.ripple(nominal.stats, tolerance)
     result.update(
         ripple=ripple,
         runs=runs,
@@ -498,7 +517,12 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
         for i, first in enumerate(leaders):
             for second in leaders[i + 1 :]:
                 cv = cross_validate(
-                    stage, [first, second], runs, replays, folds
+                    stage,
+                    [first, second],
+                    runs,
+                    replays,
+                    folds,
+                    white=nominal.white,
                 )
                 if against is not None:
                     cv = against(cv)

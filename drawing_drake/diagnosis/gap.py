@@ -15,6 +15,15 @@ filtered sensor) is read whole; read from successive samples, as if
 white, its remainder reads as a gap. ``noise`` is reported as the white
 noise that would leave the same variance in a block's mean.
 
+That estimate scatters by about 45 % on a run of 400 samples: under a
+UR5e's wrist sensor that is as much as a 0.1 N gap. When the noise of a
+stage's runs is white at the scale the data can tell (the part of their
+residuals finer than the window has a white noise's autocorrelation at
+lags 1 to ``WHITE_LAGS``, ``noise_is_white``), the noise is estimated from
+successive samples instead, which scatters by about 10 % a run
+(``with_white_noise``); a camera's cross-sections, which share pixels,
+fail that test by far and keep the block estimate.
+
 A gap is judged two ways (``judge``):
 
 - **detectable**, from the data's own scatter: the systematic mean square
@@ -103,6 +112,12 @@ class ResidualStats:
         samples.
       detail_sum_squares, detail_count: sum of |r - m|^2 (the residual's
         part finer than the window) and over how many samples.
+      detail_lag_sums: for lags 1 to ``WHITE_LAGS``, the sum of
+        (r - m)_t . (r - m)_{t+lag} over the samples where both are.
+      white_noise_variance: the noise variance estimated from successive
+        samples, as if white (``window_noise_variance`` over blocks of 1).
+      block_shares: per block, the sum over its samples of 1/n (the noise
+        variance, per unit, its ``block_sums`` took away).
     """
 
     sum_squares: float
@@ -117,6 +132,9 @@ class ResidualStats:
     finest_noise_variance: float = 0.0
     detail_sum_squares: float = 0.0
     detail_count: int = 0
+    detail_lag_sums: tuple = ()
+    white_noise_variance: float = 0.0
+    block_shares: tuple = ()
 
 
 def window_noise_variance(r, block: int | None = None) -> float:
@@ -198,6 +216,8 @@ def summarise(residual) -> ResidualStats:
     detail = masked[kept] - smoothed[kept]
     block = 2 * WINDOW
     edges = range(0, len(excess), block)
+    finer = masked - smoothed
+    shares = share if kept.any() else np.ones(len(excess))
     return ResidualStats(
         float(np.sum(r[valid] ** 2)),
         int(valid.sum()),
@@ -211,7 +231,64 @@ def summarise(residual) -> ResidualStats:
         window_noise_variance(masked, FINEST_BLOCK),
         float(np.nansum(detail**2)),
         int(np.sum(np.all(np.isfinite(detail), axis=1))),
+        tuple(
+            float(np.nansum(finer[lag:] * finer[:-lag]))
+            for lag in range(1, WHITE_LAGS + 1)
+        ),
+        window_noise_variance(masked, 1),
+        tuple(float(np.sum(shares[i : i + block])) for i in edges),
     )
+
+
+#: Lags at which ``noise_is_white`` compares the residuals' part finer
+#: than the window with white noise's, and the chi-square (its 0.1 %
+#: point with that many degrees) over which the noise is not white.
+WHITE_LAGS = 4
+WHITE_CHI2 = 18.47
+
+
+def _white_detail_correlation() -> np.ndarray:
+    """The autocorrelation at lags 1..``WHITE_LAGS`` of white noise less
+    its centred moving average over ``WINDOW`` samples."""
+    taps = np.full(WINDOW, -1.0 / WINDOW)
+    taps[WINDOW // 2] += 1.0
+    covariance = np.correlate(taps, taps, "full")[WINDOW - 1 :]
+    return covariance[1 : WHITE_LAGS + 1] / covariance[0]
+
+
+def noise_is_white(stats: list[ResidualStats]) -> bool:
+    """Whether the runs' noise is white at the scale these runs can tell:
+    their residuals' part finer than the window is autocorrelated at lags
+    1 to ``WHITE_LAGS`` as white noise's would be, pooled over the runs,
+    within ``WHITE_CHI2``. A smooth systematic part barely enters it; a
+    correlated noise (a camera's, a filtered sensor's) or structure finer
+    than the window (a ripple, a step) fails it."""
+    usable = [s for s in stats if s.detail_count and s.detail_lag_sums]
+    count = sum(s.detail_count for s in usable)
+    squares = sum(s.detail_sum_squares for s in usable)
+    if count < 10 * WINDOW or not squares > 0:
+        return False
+    lags = np.sum([s.detail_lag_sums for s in usable], axis=0)
+    deviation = lags / squares - _white_detail_correlation()
+    return bool(count * np.sum(deviation**2) < WHITE_CHI2)
+
+
+def with_white_noise(stats: list[ResidualStats]) -> list[ResidualStats]:
+    """``stats`` with the noise estimated from successive samples (their
+    ``white_noise_variance``), for runs whose noise ``noise_is_white``."""
+    return [
+        dc.replace(
+            s,
+            noise_variance=s.white_noise_variance,
+            block_sums=tuple(
+                total + (s.noise_variance - s.white_noise_variance) * share
+                for total, share in zip(
+                    s.block_sums, s.block_shares, strict=True
+                )
+            ),
+        )
+        for s in stats
+    ]
 
 
 def pooled(stats: list[ResidualStats]) -> dict:

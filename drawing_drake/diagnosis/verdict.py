@@ -26,6 +26,9 @@ def build_report(
             "unit": s["unit"],
             "rms": s["before"]["rms"],
             "noise": s["before"]["noise"],
+            "noise_white": bool(
+                s["nominal"] is not None and s["nominal"].white
+            ),
             "gap": s["before"]["gap"],
             "gap_interval": s["gap_interval"],
             "resolvable": s["before"]["resolvable"],
