@@ -271,15 +271,13 @@ def main() -> int:
         root = args.keep
     wanted = set(args.only.split(",")) if args.only else None
     if args.world in ("station", "both"):
-        cases = [c for c in CASES if wanted is None or c[0] in wanted]
+        cases = _seeded(CASES, wanted)
         _bench_world(
             "station", cases, root / "station", _station_maker(args), args.jobs
         )
         _twenty_runs(root / "station", args.jobs)
     if args.world in ("lab", "both"):
-        lab_cases = [
-            c for c in labworld.CASES if wanted is None or c[0] in wanted
-        ]
+        lab_cases = _seeded(labworld.CASES, wanted)
         sensor = "ur5e" if args.instruments == "default" else "quiet"
         _bench_world(
             "lab",
@@ -291,6 +289,17 @@ def main() -> int:
     if args.sensitivity:
         _sensitivity(root / "sensitivity", args.jobs, wanted)
     return 0
+
+
+def _seeded(cases, wanted):
+    """(seed, case) of each case labelled in ``wanted`` (None: all), the
+    seed its place in the whole list, so that ``--only`` makes the very
+    sets a whole run makes."""
+    return [
+        (seed, case)
+        for seed, case in enumerate(cases)
+        if wanted is None or case[0] in wanted
+    ]
 
 
 def _station_maker(args):
@@ -342,7 +351,7 @@ def _bench_world(world, cases, root, make, jobs) -> None:
     print(f"\n=== world: {world} ({len(cases)} sets) ===")
     rows = []
     generate = diagnosis_time = 0.0
-    for seed, (label, truth, spec) in enumerate(cases):
+    for seed, (label, truth, spec) in cases:
         directory = root / label.replace(" ", "_").replace("/", "_")
         report, made, took = _diagnose_set(make, directory, spec, seed, jobs)
         generate += made
