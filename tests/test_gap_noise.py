@@ -8,17 +8,7 @@ import numpy as np
 
 from drawing_drake.diagnosis import gap
 from tests.test_diagnosis import _ar1
-
-#: A UR5e wrist sensor's scatter per logged sample (N), runs of 450.
-NOISE = 0.9
-SAMPLES = 450
-
-
-def _slow(rng, amplitude):
-    """A smooth part of RMS ``amplitude``, of random phase."""
-    t = np.arange(SAMPLES) * 0.008
-    phase = rng.uniform(0, 2 * math.pi)
-    return amplitude * math.sqrt(2.0) * np.sin(2 * math.pi * t / 2.3 + phase)
+from tests.test_gap_pairing import NOISE, SAMPLES, _slow
 
 
 def _runs(rng, noise, systematic=0.0, count=6):
@@ -60,8 +50,8 @@ def test_a_ripple_finer_than_the_window_is_not_white_noise():
 
 
 def test_the_white_estimate_scatters_a_fraction_of_the_block_one():
-    # Per run, over blocks of 16 samples the estimate scatters by about
-    # 45 %; from successive samples by about 10 %. Both are unbiased.
+    # Per run of 500 samples, over blocks of 16 the estimate scatters by
+    # about 55 %; from successive samples by about 12 %. Both are unbiased.
     rng = np.random.default_rng(3)
     stats = [s for _ in range(40) for s in _runs(rng, _white, 0.1)]
     block = np.array([s.noise_variance for s in stats]) / NOISE**2
@@ -73,7 +63,7 @@ def test_the_white_estimate_scatters_a_fraction_of_the_block_one():
 
 def test_a_gap_under_white_noise_is_measured_closer_to_its_size():
     # 0.08 N RMS under 0.9 N: the pooled gap's mean square with the white
-    # estimate scatters by 0.0048 N^2 against the block one's 0.0082 (what
+    # estimate scatters by 0.0045 N^2 against the block one's 0.0075 (what
     # is left is the noise's own, in the window's averages), about the
     # true 0.0064 N^2 (the block estimate, which the gap's own slope
     # enters, reads it low); noise alone still passes 3 standard errors at most
