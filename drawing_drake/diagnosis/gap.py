@@ -15,12 +15,12 @@ filtered sensor) is read whole; read from successive samples, as if
 white, its remainder reads as a gap. ``noise`` is reported as the white
 noise that would leave the same variance in a block's mean.
 
-That estimate scatters by about 45 % on a run of 450 samples: under a
+That estimate scatters by about 55 % on a run of 450 samples: under a
 UR5e's wrist sensor that is as much as a 0.12 N gap. When the noise of a
 stage's runs is white at the scale the data can tell (the part of their
 residuals finer than the window has a white noise's autocorrelation at
 lags 1 to ``WHITE_LAGS``, ``noise_is_white``), the noise is estimated from
-successive samples instead, which scatters by about 10 % a run
+successive samples instead, which scatters by about 12 % a run
 (``with_white_noise``); a camera's cross-sections, which share pixels,
 fail that test by far and keep the block estimate.
 
