@@ -60,7 +60,11 @@ def _synthetic_run(k, *, gamma, force=2.0, speed=0.025):
     )
 
 
-def _runs_with(force_law=None, surface=None, width_kwargs=None, seed=0):
+def _runs_with(
+    force_law=None, surface=None, width_kwargs=None, seed=0, force_noise=0.03
+):
+    """Six synthetic runs (``_synthetic_run``) pressed with ``force_law`` on
+    ``surface``, their force under ``force_noise`` (N) of white noise."""
     rng = np.random.default_rng(seed)
     runs = []
     for k in range(6):
@@ -69,7 +73,7 @@ def _runs_with(force_law=None, surface=None, width_kwargs=None, seed=0):
         penetration = world.surface_height(x, y, surface) - z
         run.force = world.normal_force(
             penetration, -2000.0, 0.0, force_law
-        ) + 0.03 * rng.standard_normal(len(z))
+        ) + force_noise * rng.standard_normal(len(z))
         run.width = catalog.predict_width(
             run, 1.0e-3, **(width_kwargs or {})
         ) + 2e-6 * rng.standard_normal(len(z))

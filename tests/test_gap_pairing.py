@@ -7,11 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from drawing_drake import world
 from drawing_drake.diagnosis import catalog, gap
 from drawing_drake.diagnosis.advice import advice
 from drawing_drake.diagnosis.diagnose import _diagnose_stage, _folds
-from tests.test_diagnosis import _ar1, _synthetic_run
+from tests.test_diagnosis import _ar1, _runs_with
 
 #: A UR5e wrist sensor's scatter per logged sample (N).
 NOISE = 0.9
@@ -78,18 +77,8 @@ def test_a_slow_gap_the_window_cannot_see_is_found_by_its_prediction():
 def _force_runs(slope, seed):
     """Six synthetic lines under a UR5e-like sensor on a paper tilted by
     ``slope`` (dz/dx; dz/dy is -2/3 of it)."""
-    rng = np.random.default_rng(seed)
     surface = catalog.surface_of(slope, -2 * slope / 3, 0.0) if slope else None
-    runs = []
-    for k in range(6):
-        run = _synthetic_run(k, gamma=math.radians(50 if k % 3 else 0))
-        x, y, z = run.measured.T
-        penetration = world.surface_height(x, y, surface) - z
-        run.force = world.normal_force(
-            penetration, -2000.0, 0.0, None
-        ) + NOISE * rng.standard_normal(len(z))
-        runs.append(run)
-    return runs
+    return _runs_with(surface=surface, seed=seed, force_noise=NOISE)
 
 
 def _force_stage(runs):
