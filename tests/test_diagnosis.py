@@ -536,6 +536,44 @@ def test_an_effect_explains_a_gap_it_leaves_undetectable():
     assert not explains(6.6, left, tolerance=3.0)
 
 
+def _run_stats(block_means, count=50):
+    """ResidualStats of one run whose blocks of ``count`` samples have
+    these systematic mean squares."""
+    sums = tuple(m * count for m in block_means)
+    return gap.ResidualStats(
+        sum_squares=2.0 * count * len(sums),
+        count=count * len(sums),
+        noise_variance=1.0,
+        block_sums=sums,
+        block_counts=(count,) * len(sums),
+    )
+
+
+@pytest.mark.parametrize(
+    "run_means, explained",
+    [
+        # Runs that scatter about what is left: resampled, it reads 0 as
+        # often as not, and the shrink's interval reaches 100 %.
+        ([-0.2, 0.25] * 10, True),
+        # Every run leaves the same: the shrink is measured, 21 %.
+        ([0.025] * 20, False),
+    ],
+)
+def test_an_effect_that_leaves_nothing_detectable_explains_a_gap_when_its_shrink_cannot_be_told(  # noqa: E501
+    run_means, explained
+):
+    # Each run's two blocks scatter by +-0.3 about its mean square, so what
+    # is left (0.025, a gap of 0.16 against a tolerance of 0.01) is not
+    # detectable; the gap before it was 0.2 in every run.
+    nominal = [_run_stats([0.04, 0.04]) for _ in run_means]
+    effect = [_run_stats([m + 0.3, m - 0.3]) for m in run_means]
+    after = gap.pooled(effect)
+    assert not gap.judge(after, 0.01)["detectable"]
+    assert after["gap"] == pytest.approx(math.sqrt(0.025))
+    assert not explains(0.2, after, tolerance=0.01)
+    assert explains(0.2, after, 0.01, (nominal, effect)) is explained
+
+
 # --- Station runs with withheld effects ------------------------------------
 
 

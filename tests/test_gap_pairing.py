@@ -157,6 +157,20 @@ def test_the_advice_says_how_a_gap_under_noise_was_detected():
     assert "surface_height's prediction by 4.2 standard errors" in text
     report["gap"]["force"]["detected_z"] = None
     assert "varies too much from stroke to stroke" in advice(report)
+    # The interval [0.6, 1.0] measures the shrink; the 20-run tilt set's
+    # does not.
+    assert "cannot tell how much of the gap" not in text
+    force = report["verdict"]["per_signal"]["force"]
+    force.update(
+        heldout_gap_before=0.146,
+        heldout_gap_after=0.122,
+        after_reason="not detectable",
+        shrink=0.17,
+        shrink_interval=[-0.03, 1.0],
+    )
+    text = advice(report)
+    assert "shrinks the held-out gap by 17%" in text
+    assert "cannot tell how much of the gap it is (95 % interval -3%" in text
 
 
 def test_the_advice_on_a_detected_gap_whose_rest_is_noise():

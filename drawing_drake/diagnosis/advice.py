@@ -213,6 +213,17 @@ def _detection(g) -> list[str]:
     """How a gap its own scatter could not detect was detected."""
     if not g.get("detected_by"):
         return []
+    if g["detected_by"] == "stroke_trend":
+        per_100_mm = 0.1 * g["trend_slope"]
+        return [
+            f"The sensor's noise hides the gap in its own scatter; held out, "
+            f"the force {'rises' if per_100_mm > 0 else 'falls'} along "
+            f"every stroke by {abs(per_100_mm):.2f} N per 100 mm drawn "
+            f"({abs(g['detected_z']):.1f} standard errors), which no "
+            "catalogued effect does: look for something that changes as a "
+            "stroke goes on (the tip's face receding as it wears, the "
+            "sensor warming, the paper compressing)."
+        ]
     if g.get("detected_z") is not None:
         return [
             f"The sensor's noise hides the gap in its own scatter; held out, "
@@ -223,6 +234,26 @@ def _detection(g) -> list[str]:
         "The gap varies too much from stroke to stroke for its own scatter "
         "to tell it from noise; that the effect shrinks it on held-out runs "
         "does."
+    ]
+
+
+#: A shrink interval wider than this says the runs cannot tell the shrink.
+UNTOLD_SHRINK_WIDTH = 0.5
+
+
+def _untold_shrink(detail) -> list[str]:
+    """What a wide shrink interval says, when what is left is not
+    detectable."""
+    low, high = detail["shrink_interval"]
+    if "not detectable" not in detail["after_reason"] or (
+        high - low <= UNTOLD_SHRINK_WIDTH
+    ):
+        return []
+    return [
+        f"These runs cannot tell how much of the gap it is (95 % interval "
+        f"{low:.0%} to {high:.0%}): what it leaves is within their noise. "
+        "More runs, strokes that cross the effect more, or a quieter "
+        "sensor would measure it."
     ]
 
 
@@ -271,6 +302,7 @@ def advice(report: dict) -> str:
                     f"{_gap_text(signal, tolerance)}): the instruments' own "
                     "error, or too small to matter."
                 )
+                sentences += _untold_shrink(detail)
             sentences += [
                 effect_sentence(chosen[n], report.get("arm"))
                 for n in detail["effects"]
@@ -290,12 +322,15 @@ def advice(report: dict) -> str:
             )
         else:
             ranked = [e for e in report["effects"] if e["signal"] == signal]
-            best = (
-                f"; the best candidate, {ranked[0]['name']}, shrinks it by "
-                f"only {ranked[0]['shrink']:.0%}"
-                if ranked
-                else ""
-            )
+            best = ""
+            if ranked and ranked[0]["shrink"] < 0.005:
+                best = f"; the best candidate, {ranked[0]['name']}, does not "
+                best += "shrink it"
+            elif ranked:
+                best = (
+                    f"; the best candidate, {ranked[0]['name']}, shrinks it "
+                    f"by only {ranked[0]['shrink']:.0%}"
+                )
             g = report["gap"][signal]
             detector = [e for e in ranked if e["name"] == g.get("detected_by")]
             if (

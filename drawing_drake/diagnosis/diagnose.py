@@ -15,7 +15,9 @@ shrinks, on runs held out from every fit.
    half of what the single effect left. The choice must remove
    ``EXPLAINED_SHRINK`` of the gap, or leave less than the floor having
    removed ``RESOLVED_SHRINK`` of it (the rest is the camera's or the
-   arm's own error, which no effect removes), or the stage's gap is
+   arm's own error, which no effect removes), or leave nothing the runs
+   can detect with ``EXPLAINED_SHRINK`` inside the shrink's interval (a
+   noisy sensor's runs cannot tell the shrink), or the stage's gap is
    unexplained.
 4. Intervals come from resampling the held-out runs.
 """
@@ -23,7 +25,7 @@ shrinks, on runs held out from every fit.
 import dataclasses as dc
 import math
 
-from drawing_drake.diagnosis import catalog, fitting, gap
+from drawing_drake.diagnosis import catalog, fitting, gap, trend
 from drawing_drake.diagnosis.replay import replay_runs
 from drawing_drake.diagnosis.runs import load_runs
 from drawing_drake.diagnosis.verdict import build_report
@@ -274,15 +276,28 @@ def cross_validate(
     return CrossValidation(tuple(effects), stats, residuals, fits, full, white)
 
 
-def explains(before: float, after: dict, tolerance: float) -> bool:
+def explains(before: float, after: dict, tolerance: float, stats=None):
     """Whether shrinking a gap from ``before`` to ``after`` (pooled)
-    explains it: by ``EXPLAINED_SHRINK``, or by ``RESOLVED_SHRINK`` to a
-    gap that is no longer significant (``gap.judge``)."""
+    explains it: by ``EXPLAINED_SHRINK``; or by ``RESOLVED_SHRINK`` to a
+    gap that is no longer significant (``gap.judge``); or, when what is
+    left is not detectable, with ``EXPLAINED_SHRINK`` inside the shrink's
+    95 % interval from resampling ``stats`` (the nominal and the effect's
+    held-out ResidualStats), given only for the effect whose held-out
+    prediction detected the gap (``_paired_detection``). Under a noisy
+    sensor the noise's own scatter in a window's mean square is as big as
+    a small gap: a tilt detected by pairing on 20 UR5e runs (0.15 N) left
+    0.12 N that the runs could not resolve (0.19 N), a shrink of 17 % in
+    [-3, 100] %. The runs then cannot tell the shrink, only that nothing
+    they can see is left."""
     shrink = gap.shrink(before, after["gap"])
-    resolved = not gap.judge(after, tolerance)["significant"]
-    return shrink >= EXPLAINED_SHRINK or (
-        resolved and shrink >= RESOLVED_SHRINK
-    )
+    judged = gap.judge(after, tolerance)
+    if shrink >= EXPLAINED_SHRINK:
+        return True
+    if not judged["significant"] and shrink >= RESOLVED_SHRINK:
+        return True
+    if stats is None or judged["detectable"]:
+        return False
+    return gap.bootstrap_shrink(*stats)[1] >= EXPLAINED_SHRINK
 
 
 def _complexity(effect, cv) -> int:
@@ -387,15 +402,34 @@ def _paired_detection(ranking, nominal, tolerance):
         and math.sqrt(best["removed"]) > tolerance
     ):
         return None
-    before = dc.replace(
-        nominal, stats=gap.paired_before(nominal.stats, pairs[name])
-    )
+    return (name, best, *_rebased(nominal, pairs[name]))
+
+
+def _rebased(nominal, pairs):
+    """The nominal CrossValidation whose gap is what a detector's ``pairs``
+    removed plus what they left, and a function giving any effect's
+    CrossValidation against it (``gap.paired_after``)."""
+    before = dc.replace(nominal, stats=gap.paired_before(nominal.stats, pairs))
 
     def against(cv):
         stats = gap.paired_after(before.stats, cv.stats, _pairs(nominal, cv))
         return cv if stats is None else dc.replace(cv, stats=stats)
 
-    return name, best, before, against
+    return before, against
+
+
+def _trend_detection(stage, data, nominal, tolerance):
+    """A force gap no catalogued effect's prediction detects, detected by
+    a trend along the strokes (``trend``): as ``_paired_detection``, with
+    the trend's name and slope."""
+    if stage != "force":
+        return None
+    runs, _, folds = data
+    found = trend.fit_trend(runs, nominal, folds)
+    if not trend.detects(found, tolerance):
+        return None
+    figures = dict(found.figures, slope=found.slope, z=abs(found.z))
+    return (trend.NAME, figures, *_rebased(nominal, found.pairs))
 
 
 def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
@@ -413,6 +447,7 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
         "reason": None,
         "detected_by": None,
         "detected_z": None,
+        "trend_slope": None,
     }
     if data is None:
         nan = math.nan
@@ -471,7 +506,9 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
                 significant=True, reason=None, detected_by=ranking[0]["name"]
             )
         else:
-            paired = _paired_detection(ranking, nominal, tolerance)
+            paired = _paired_detection(
+                ranking, nominal, tolerance
+            ) or _trend_detection(stage, data, nominal, tolerance)
             if paired is None:
                 return result
             name, figures, nominal, against = paired
@@ -497,6 +534,7 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
                 reason=None,
                 detected_by=name,
                 detected_z=figures["z"],
+                trend_slope=figures.get("slope"),
             )
     if not candidates:
         result["status"] = "unexplained"
@@ -531,7 +569,15 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
             value, names, cv = min(pairs, key=lambda p: p[0])
             if value <= (1.0 - FURTHER_SHRINK) * left["gap"]:
                 chosen, final = names, cv
-    if not explains(before["gap"], final.pooled(), tolerance):
+    # Only the effect whose prediction detected the gap held out may
+    # explain it without a measured shrink.
+    detector = chosen == [result["detected_by"]] and result["detected_z"]
+    if not explains(
+        before["gap"],
+        final.pooled(),
+        tolerance,
+        (nominal.stats, final.stats) if detector else None,
+    ):
         result["status"] = "unexplained"
         return result
     result["chosen"] = chosen

@@ -61,7 +61,7 @@ FORCE_TOLERANCE_FRACTION = 0.02
 WIDTH_TOLERANCE_FRACTION = 0.01
 #: A gap is detectable when its mean square exceeds this many standard
 #: errors; the block scatter under-reads the standard error by about a
-#: quarter, the noise estimate's own error (``tests/test_gap.py``).
+#: quarter, the noise estimate's own error (``tests/test_diagnosis.py``).
 DETECT_Z = 3.0
 NOISE_ESTIMATE_INFLATION = 1.3
 

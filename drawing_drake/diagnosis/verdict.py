@@ -40,6 +40,7 @@ def build_report(
             "ripple": s["ripple"],
             "detected_by": s["detected_by"],
             "detected_z": s["detected_z"],
+            "trend_slope": s.get("trend_slope"),
         }
         where_stages.append(
             {"stage": stage, "signal": signal, "significant": s["significant"]}
