@@ -173,8 +173,12 @@ def test_the_advice_says_how_a_gap_under_noise_was_detected():
     assert "cannot tell how much of the gap it is (95 % interval -3%" in text
 
 
-def test_the_advice_on_a_detected_gap_whose_rest_is_noise():
-    report = {
+def unexplained_force_report(gap_before, force_gap, candidate):
+    """A report whose force gap of ``gap_before`` (N) no effect explains:
+    ``force_gap`` is its ``gap.force``, ``candidate`` (name, held-out
+    shrink, gap after) the best effect tried."""
+    name, shrink, after = candidate
+    return {
         "verdict": {
             "status": "unexplained",
             "per_signal": {
@@ -183,32 +187,38 @@ def test_the_advice_on_a_detected_gap_whose_rest_is_noise():
                     "status": "unexplained",
                     "reason": None,
                     "effects": [],
-                    "heldout_gap_before": 0.17,
-                    "heldout_gap_after": 0.17,
+                    "heldout_gap_before": gap_before,
+                    "heldout_gap_after": gap_before,
                     "shrink": 0.0,
                     "shrink_interval": [0.0, 0.0],
                 }
             },
         },
-        "gap": {
-            "force": {
-                "tolerance": 0.05,
-                "floor": 0.18,
-                "detected_by": "surface_height",
-                "detected_z": 4.6,
-            }
-        },
+        "gap": {"force": force_gap},
         "effects": [
             {
-                "name": "surface_height",
+                "name": name,
                 "signal": "force",
                 "chosen": False,
-                "shrink": 0.32,
-                "heldout_gap_after": 0.115,
+                "shrink": shrink,
+                "heldout_gap_after": after,
             }
         ],
         "arm": None,
     }
+
+
+def test_the_advice_on_a_detected_gap_whose_rest_is_noise():
+    report = unexplained_force_report(
+        0.17,
+        {
+            "tolerance": 0.05,
+            "floor": 0.18,
+            "detected_by": "surface_height",
+            "detected_z": 4.6,
+        },
+        ("surface_height", 0.32, 0.115),
+    )
     text = advice(report)
     assert "surface_height, shrinks it by only 32%" in text
     assert "cannot tell whether it is all of the gap" in text

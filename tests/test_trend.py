@@ -9,7 +9,11 @@ from drawing_drake.diagnosis import gap, trend
 from drawing_drake.diagnosis.advice import advice
 from drawing_drake.diagnosis.diagnose import _folds, cross_validate
 from tests.test_diagnosis import _runs_with
-from tests.test_gap_pairing import NOISE, _force_stage
+from tests.test_gap_pairing import (
+    NOISE,
+    _force_stage,
+    unexplained_force_report,
+)
 
 #: A UR5e's drift (N/sqrt(s)) and the logs' sample period (s).
 DRIFT = 0.05
@@ -69,42 +73,17 @@ def test_the_distance_drawn_is_centred_over_the_samples_measured():
 
 
 def test_the_advice_on_a_trend_names_no_effect_and_says_where_to_look():
-    report = {
-        "verdict": {
-            "status": "unexplained",
-            "per_signal": {
-                "force": {
-                    "stage": "force",
-                    "status": "unexplained",
-                    "reason": None,
-                    "effects": [],
-                    "heldout_gap_before": 0.15,
-                    "heldout_gap_after": 0.15,
-                    "shrink": 0.0,
-                    "shrink_interval": [0.0, 0.0],
-                }
-            },
+    report = unexplained_force_report(
+        0.15,
+        {
+            "tolerance": 0.06,
+            "floor": 0.22,
+            "detected_by": trend.NAME,
+            "detected_z": 4.4,
+            "trend_slope": -6.1,
         },
-        "gap": {
-            "force": {
-                "tolerance": 0.06,
-                "floor": 0.22,
-                "detected_by": trend.NAME,
-                "detected_z": 4.4,
-                "trend_slope": -6.1,
-            }
-        },
-        "effects": [
-            {
-                "name": "force_nonlinearity",
-                "signal": "force",
-                "chosen": False,
-                "shrink": -0.001,
-                "heldout_gap_after": 0.15,
-            }
-        ],
-        "arm": None,
-    }
+        ("force_nonlinearity", -0.001, 0.15),
+    )
     text = advice(report)
     assert "not explained by any catalogued effect" in text
     assert "force_nonlinearity, does not shrink it" in text
