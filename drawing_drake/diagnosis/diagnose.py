@@ -15,10 +15,13 @@ shrinks, on runs held out from every fit.
    half of what the single effect left. The choice must remove
    ``EXPLAINED_SHRINK`` of the gap, or leave less than the floor having
    removed ``RESOLVED_SHRINK`` of it (the rest is the camera's or the
-   arm's own error, which no effect removes), or leave nothing the runs
-   can detect with ``EXPLAINED_SHRINK`` inside the shrink's interval (a
-   noisy sensor's runs cannot tell the shrink), or the stage's gap is
-   unexplained.
+   arm's own error, which no effect removes), or, being the effect whose
+   held-out prediction detected the gap under noise, leave nothing the
+   runs can detect with ``EXPLAINED_SHRINK`` inside the shrink's interval
+   (a noisy sensor's runs cannot tell the shrink), or the stage's gap is
+   unexplained. A force gap no effect's prediction detects may be
+   detected by a trend along the strokes (``trend``), which no effect
+   makes.
 4. Intervals come from resampling the held-out runs.
 """
 
