@@ -113,3 +113,20 @@ def test_ik_reaches_random_poses_from_a_nearby_seed():
             np.max(np.abs(kinematics.forward_kinematics(solution) - target))
             < 1e-9
         )
+
+
+def test_the_vectorised_kinematics_agree_with_the_scalar():
+    rng = np.random.default_rng(5)
+    q = kinematics.HOME + rng.uniform(-1.0, 1.0, (40, 6))
+    X = kinematics.forward_kinematics_many(q)
+    for k in range(len(q)):
+        scalar = kinematics.forward_kinematics(q[k])
+        assert np.max(np.abs(X[k] - scalar)) < 1e-15
+    # From seeds 0.05 rad off, each pose reaches what the scalar IK
+    # reaches from the same seed.
+    seeds = q + rng.uniform(-0.05, 0.05, q.shape)
+    solved, errors = kinematics.solve_ik_many(X, seeds)
+    assert errors.shape == (len(q),) and np.all(errors < 1e-10)
+    for k in range(len(q)):
+        expected, _ = kinematics.solve_ik(X[k], seeds[k])
+        assert np.max(np.abs(solved[k] - expected)) < 1e-9

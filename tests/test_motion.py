@@ -9,6 +9,7 @@ import pytest
 from pydrake.math import RigidTransform
 
 from drawing_drake.errors import InputError
+from drawing_drake.planning import motion
 from drawing_drake.planning import ur5e_kinematics as kinematics
 from drawing_drake.planning.motion import (
     arm_layout,
@@ -53,6 +54,38 @@ def test_a_full_circle_at_gamma_50_fits_the_wrist():
     wrist = trajectory.q[:, 5]
     assert np.ptp(wrist[trajectory.draw_start :]) > 6.0
     assert np.all(np.abs(trajectory.q) <= kinematics.POSITION_LIMIT)
+
+
+def _sample_by_sample(targets, q_seed):
+    q, seed = [], q_seed
+    for target in targets:
+        seed, error = kinematics.solve_ik(target, seed)
+        assert error < motion.IK_TOLERANCE
+        q.append(seed)
+    return np.array(q)
+
+
+def test_a_paths_ik_is_the_sample_by_sample_ik(monkeypatch):
+    layout = arm_layout(Scenario())
+    plan = _circle_plan(turns=0.25, count=100)
+    targets = motion.tool0_targets(
+        layout, plan.positions(), run_headings(plan, layout)
+    )
+    expected = _sample_by_sample(targets, layout.initial_position)
+    q = motion._solve_path(targets, layout.initial_position, [""] * 100)
+    assert np.max(np.abs(q - expected)) < 1e-9
+    # A batch answer on another branch (the shoulder a half turn away, the
+    # pose still reached) is thrown away for the sample-by-sample one.
+    batch = kinematics.solve_ik_many
+
+    def other_branch(targets, seeds):
+        q, errors = batch(targets, seeds)
+        q[5:, 0] += math.pi
+        return q, errors
+
+    monkeypatch.setattr(kinematics, "solve_ik_many", other_branch)
+    q = motion._solve_path(targets, layout.initial_position, [""] * 100)
+    assert np.max(np.abs(q - expected)) < 1e-9
 
 
 def test_a_heading_range_no_turn_fits_is_refused_naming_the_sample():

@@ -2,8 +2,8 @@
 
 Each plan sample's tip pose (x, y, z in the paper frame P, the pencil's lean
 turned by the plan's psi about the paper normal) becomes a tool0 pose, and
-joints come from IK seeded with the previous sample, so the arm stays on one
-IK branch. The run first moves in joint space to hover above the first
+joints come from IK on the branch of the sample before, so the arm stays on
+one IK branch. The run first moves in joint space to hover above the first
 sample (in ``motion.approach_time``, or as much longer as the joint speed
 limits need), descends straight onto it, draws, and lifts straight off. Every
 sample is checked against the UR5e's joint position and speed limits; the
@@ -25,6 +25,11 @@ from drawing_drake.planning.plan import Plan
 
 #: IK must reach a pose to this (rad and m together).
 IK_TOLERANCE = 1e-8
+#: A path's IK solves every IK_STRIDE-th sample in turn, the rest at once
+#: (``_solve_path``); a joint step over BRANCH_STEP (rad) between samples
+#: would be another IK branch.
+IK_STRIDE = 8
+BRANCH_STEP = 0.5
 #: Fraction of the joint speed limit a trajectory may use.
 SPEED_MARGIN = 0.9
 #: Plan samples the lean's symmetry is judged on (``lean_offset``).
@@ -238,7 +243,7 @@ def _start_travel(plan: Plan, layout: ArmLayout, headings) -> float:
     )
     start = layout.initial_position
     try:
-        q = _solve_path(targets, start, [""] * len(targets), False)
+        q = _solve_path(targets, start, [""] * len(targets))
     except InputError:
         return math.inf
     q = q + turns_to_fit(q)
@@ -250,20 +255,43 @@ def _start_travel(plan: Plan, layout: ArmLayout, headings) -> float:
     return travel
 
 
-def _solve_path(targets, q_seed, labels, check_limits=True):
-    """IK along ``targets`` from ``q_seed``; ``labels[k]`` names sample k."""
-    q = np.empty((len(targets), 6))
+def _solve_path(targets, q_seed, labels):
+    """IK along ``targets`` from ``q_seed``; ``labels[k]`` names sample k.
+
+    Every ``IK_STRIDE``-th sample is solved in turn from the last, the
+    samples between at once from the one before them; where one misses its
+    pose or moves a joint over ``BRANCH_STEP`` from its neighbour, the rest
+    of the path is solved sample by sample, each from the one before, which
+    is what the whole path would be otherwise (ten times slower).
+    """
+    targets = np.asarray(targets, dtype=float).reshape(-1, 4, 4)
+    n = len(targets)
+    q, error = np.empty((n, 6)), np.empty(n)
     seed = np.asarray(q_seed, dtype=float)
-    for k, target in enumerate(targets):
-        solution, error = kinematics.solve_ik(target, seed)
-        if error > IK_TOLERANCE:
-            raise InputError(
-                f"{labels[k]} is unreachable for the UR5e (IK error "
-                f"{error:.3g}); move the stroke or the paper (paper.X_WP)."
-            )
-        if check_limits:
-            kinematics.check_joint_limits(solution, labels[k])
-        q[k] = seed = solution
+    for k in range(0, n, IK_STRIDE):
+        q[k], error[k] = kinematics.solve_ik(targets[k], seed)
+        seed = q[k]
+    between = np.flatnonzero(np.arange(n) % IK_STRIDE)
+    if between.size:
+        anchors = between - between % IK_STRIDE
+        q[between], error[between] = kinematics.solve_ik_many(
+            targets[between], q[anchors]
+        )
+    step = np.max(np.abs(np.diff(q, axis=0)), axis=1, initial=0.0)
+    failed = (error > IK_TOLERANCE) | (np.r_[0.0, step] > BRANCH_STEP)
+    first = int(np.argmax(failed)) if failed.any() else n
+    for k in range(first, n):
+        seed = q[k - 1] if k else np.asarray(q_seed, dtype=float)
+        q[k], error[k] = kinematics.solve_ik(targets[k], seed)
+        if error[k] > IK_TOLERANCE:
+            break
+    unreached = np.flatnonzero(error > IK_TOLERANCE)
+    if unreached.size:
+        k = unreached[0]
+        raise InputError(
+            f"{labels[k]} is unreachable for the UR5e (IK error "
+            f"{error[k]:.3g}); move the stroke or the paper (paper.X_WP)."
+        )
     return q
 
 
@@ -296,7 +324,7 @@ def joints_along(layout: ArmLayout, points, headings, labels) -> np.ndarray:
       InputError: naming the first unreachable point (``labels[k]``).
     """
     targets = tool0_targets(layout, points, headings)
-    q = _solve_path(targets, layout.initial_position, labels, False)
+    q = _solve_path(targets, layout.initial_position, labels)
     return q + turns_to_fit(q)
 
 
@@ -344,28 +372,28 @@ def plan_to_joint_trajectory(plan: Plan, layout: ArmLayout) -> JointTrajectory:
         [points[0] + hover],
         [plan.t[0]],
     )
-    q_hover = _solve_path([X_hover], q_start, hover_label, False)[0]
+    q_hover = _solve_path([X_hover], q_start, hover_label)[0]
 
     s = np.linspace(0.0, 1.0, down + 1)[:-1]
     descent = [points[0] + hover * (1 - v) for v in s]
     X_down = tool0_targets(layout, descent, [headings[0]] * down)
     times = np.arange(down) * dt
     down_labels = _labels("touch-down", descent, times - times[-1] - dt)
-    q_down = _solve_path(X_down, q_hover, down_labels, False)
+    q_down = _solve_path(X_down, q_hover, down_labels)
 
     X_draw = tool0_targets(layout, points, headings)
     labels = [
         label.replace("plan", f"plan sample {k}", 1)
         for k, label in enumerate(_labels("plan", points, plan.t))
     ]
-    q_draw = _solve_path(X_draw, q_down[-1], labels, False)
+    q_draw = _solve_path(X_draw, q_down[-1], labels)
 
     s = np.linspace(0.0, 1.0, up + 1)[1:]
     ascent = [points[-1] + hover * v for v in s]
     X_up = tool0_targets(layout, ascent, [headings[-1]] * up)
     times = plan.t[-1] + np.arange(1, up + 1) * dt
     up_labels = _labels("lift-off", ascent, times)
-    q_up = _solve_path(X_up, q_draw[-1], up_labels, False)
+    q_up = _solve_path(X_up, q_draw[-1], up_labels)
 
     # The wrist's start angle: whole turns so that the stroke's range of
     # every joint fits its limits.
@@ -424,15 +452,14 @@ def _check_clear_of_paper(q, layout: ArmLayout, what: str) -> None:
     X_PB = layout.X_BP.inverse().GetAsMatrix4()
     X_tool0_T = layout.X_tool0_T.GetAsMatrix4()
     clearance = 0.5 * layout.motion.hover_height
-    for k, q_k in enumerate(q):
-        z = (X_PB @ kinematics.forward_kinematics(q_k) @ X_tool0_T)[2, 3]
-        if z < clearance:
-            raise InputError(
-                f"{what} passes the tip {z * 1e3:.1f} mm over the paper "
-                f"(sample {k} of {len(q)}), under half of "
-                f"motion.hover_height ({clearance * 1e3:.1f} mm); move "
-                "robot.initial_position higher over the sheet."
-            )
+    z = (X_PB @ kinematics.forward_kinematics_many(q) @ X_tool0_T)[:, 2, 3]
+    for k in np.flatnonzero(z < clearance)[:1]:
+        raise InputError(
+            f"{what} passes the tip {z[k] * 1e3:.1f} mm over the paper "
+            f"(sample {k} of {len(q)}), under half of "
+            f"motion.hover_height ({clearance * 1e3:.1f} mm); move "
+            "robot.initial_position higher over the sheet."
+        )
 
 
 def _check_speed(trajectory: JointTrajectory, plan: Plan) -> None:
