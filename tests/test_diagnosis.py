@@ -14,10 +14,10 @@ from drawing_drake.config import ToolConfig
 from drawing_drake.diagnosis import catalog, fitting, gap, sections
 from drawing_drake.diagnosis.diagnose import (
     _diagnose_stage,
-    _folds,
     check_effect_names,
     diagnose,
     explains,
+    fold_indices,
 )
 from drawing_drake.diagnosis.runs import DiagnosisRun, load_runs
 from drawing_drake.errors import InputError
@@ -185,7 +185,7 @@ def test_a_gap_that_varies_from_run_to_run_is_detected_by_its_effect():
     # hundreds of times the slowest's, so the gap's blocks scatter too
     # widely for the block test, while the wear law explains it held out.
     runs = _runs_at_speeds({"speed_exponent": 4.0})
-    data = (runs, [None] * len(runs), _folds(len(runs), 1))
+    data = (runs, [None] * len(runs), fold_indices(len(runs), 1))
     stage = _diagnose_stage("width", "width", "m", ["wear_law"], data, 7e-6)
     assert stage["before"]["gap"] > 7e-6
     assert not stage["judged"]["detectable"]
@@ -194,7 +194,7 @@ def test_a_gap_that_varies_from_run_to_run_is_detected_by_its_effect():
     assert stage["chosen"] == ["wear_law"]
     # Noise alone is never detected so.
     quiet = _runs_at_speeds({}, noise=9e-6)
-    data = (quiet, [None] * len(quiet), _folds(len(quiet), 1))
+    data = (quiet, [None] * len(quiet), fold_indices(len(quiet), 1))
     stage = _diagnose_stage("width", "width", "m", ["wear_law"], data, 1e-6)
     assert stage["detected_by"] is None
     assert stage["status"] == "within_noise"
@@ -930,13 +930,13 @@ def test_the_width_stage_falls_back_to_the_sensor_when_the_map_fails(
         "final": SimpleNamespace(full=force_fit),
     }
 
-    def stage(name, signal, unit, candidates, data, tolerance):
+    def stage(name, signal, unit, candidates, data, tolerance, parallel):
         modelled = data[0][0].wear_force is not None
         return {"status": by_map if modelled else by_sensor}
 
     monkeypatch.setattr(diagnosis, "_diagnose_stage", stage)
     result, wear_force = diagnosis._diagnose_width(
-        [], (runs, None, None), 8e-6, force_stage
+        [], (runs, None, None), 8e-6, force_stage, {}
     )
     assert wear_force == kept
     assert result["status"] == (by_map if kept == "modelled" else by_sensor)

@@ -9,7 +9,8 @@ import pytest
 
 from drawing_drake.diagnosis import catalog, gap
 from drawing_drake.diagnosis.advice import advice
-from drawing_drake.diagnosis.diagnose import _diagnose_stage, _folds
+from drawing_drake.diagnosis.crossval import fold_indices
+from drawing_drake.diagnosis.diagnose import _diagnose_stage
 from tests.test_diagnosis import _ar1, _runs_with
 
 #: A UR5e wrist sensor's scatter per logged sample (N).
@@ -82,7 +83,7 @@ def _force_runs(slope, seed):
 
 
 def _force_stage(runs):
-    data = (runs, [None] * len(runs), _folds(len(runs), 1))
+    data = (runs, [None] * len(runs), fold_indices(len(runs), 1))
     candidates = ["surface_height", "force_nonlinearity"]
     return _diagnose_stage("force", "force", "N", candidates, data, 0.04)
 

@@ -5,9 +5,13 @@ not."""
 import numpy as np
 import pytest
 
-from drawing_drake.diagnosis import gap, trend
+from drawing_drake.diagnosis import catalog, gap, trend
 from drawing_drake.diagnosis.advice import advice
-from drawing_drake.diagnosis.diagnose import _folds, cross_validate
+from drawing_drake.diagnosis.crossval import (
+    cross_validate,
+    cross_validate_all,
+    fold_indices,
+)
 from tests.test_diagnosis import _runs_with
 from tests.test_gap_pairing import (
     NOISE,
@@ -53,7 +57,7 @@ def test_noise_and_drift_alone_show_no_trend():
     z = []
     for seed in range(40):
         runs = _runs(0.0, seed)
-        folds = _folds(len(runs), 1)
+        folds = fold_indices(len(runs), 1)
         nominal = cross_validate(
             "force", [], runs, [None] * len(runs), folds, white=True
         )
@@ -89,3 +93,17 @@ def test_the_advice_on_a_trend_names_no_effect_and_says_where_to_look():
     assert "force_nonlinearity, does not shrink it" in text
     assert "falls along every stroke by 0.61 N per 100 mm drawn" in text
     assert "(4.4 standard errors)" in text
+
+
+@pytest.mark.slow
+def test_the_effects_fits_are_the_same_on_two_processes():
+    runs = _runs_with(surface=catalog.surface_of(0.002, 0.001, 0.0), seed=1)
+    data = (runs, [None] * len(runs), fold_indices(len(runs), 3))
+    effects = [[], ["surface_height"]]
+    alone = cross_validate_all("force", effects, data, False, {})
+    shared = cross_validate_all("force", effects, data, False, {"jobs": 2})
+    for one, other in zip(alone, shared, strict=True):
+        assert one.effects == other.effects
+        assert one.full.values == other.full.values
+        for a, b in zip(one.residuals, other.residuals, strict=True):
+            np.testing.assert_array_equal(a, b)

@@ -29,6 +29,11 @@ import dataclasses as dc
 import math
 
 from drawing_drake.diagnosis import catalog, fitting, gap, trend
+from drawing_drake.diagnosis.crossval import (
+    cross_validate,
+    cross_validate_all,
+    fold_indices,
+)
 from drawing_drake.diagnosis.replay import replay_runs
 from drawing_drake.diagnosis.runs import load_runs
 from drawing_drake.diagnosis.verdict import build_report
@@ -101,7 +106,8 @@ def diagnose(
     replays, notes = replay_runs(
         runs, jobs=jobs, scheduler=scheduler, progress=progress
     )
-    folds = _folds(len(runs), heldout)
+    folds = fold_indices(len(runs), heldout)
+    parallel = {"jobs": jobs, "scheduler": scheduler}
     stages = {}
     wear_force = None
     for stage, signal, unit in catalog.STAGES:
@@ -111,11 +117,11 @@ def diagnose(
             data = _replayed_only(runs, replays, heldout)
         if stage == "width":
             stages[stage], wear_force = _diagnose_width(
-                candidates, data, tolerance[signal], stages["force"]
+                candidates, data, tolerance[signal], stages["force"], parallel
             )
             continue
         stages[stage] = _diagnose_stage(
-            stage, signal, unit, candidates, data, tolerance[signal]
+            stage, signal, unit, candidates, data, tolerance[signal], parallel
         )
     return Diagnosis(
         runs=runs,
@@ -129,7 +135,7 @@ def diagnose(
     )
 
 
-def _diagnose_width(candidates, data, tolerance, force_stage):
+def _diagnose_width(candidates, data, tolerance, force_stage, parallel):
     """The width stage and the force it wears by (``choose_wear_force``):
     the force map's prediction when the force stage holds. When that
     leaves the width gap unexplained it is diagnosed again by the measured
@@ -138,12 +144,13 @@ def _diagnose_width(candidates, data, tolerance, force_stage):
     held-out shrink was 45 % by the map against 71 % by the sensor."""
     runs = data[0]
     wear_force = fitting.choose_wear_force(runs, force_stage)
-    result = _diagnose_stage("width", "width", "m", candidates, data, tolerance)
+    args = ("width", "width", "m", candidates, data, tolerance, parallel)
+    result = _diagnose_stage(*args)
     if wear_force != "modelled" or result["status"] != "unexplained":
         return result, wear_force
     kept = [(run.force_zero, run.wear_force) for run in runs]
     measured = fitting.choose_wear_force(runs)
-    other = _diagnose_stage("width", "width", "m", candidates, data, tolerance)
+    other = _diagnose_stage(*args)
     if other["status"] == "explained":
         return other, measured
     for run, (zero, force) in zip(runs, kept, strict=True):
@@ -200,7 +207,7 @@ def _replayed_only(runs, replays, heldout):
     return (
         [runs[k] for k in kept],
         [replays[k] for k in kept],
-        _folds(len(kept), heldout),
+        fold_indices(len(kept), heldout),
     )
 
 
@@ -215,68 +222,6 @@ class Diagnosis:
     heldout: int
     folds: list
     report: dict
-
-
-# --- Cross-validation -------------------------------------------------------
-
-
-def _folds(count: int, heldout: int) -> list[list[int]]:
-    """Held-out run indices per fold: interleaved, each run held out once."""
-    n = max(2, math.ceil(count / heldout))
-    return [list(range(i, count, n)) for i in range(n) if i < count]
-
-
-@dc.dataclass
-class CrossValidation:
-    """Held-out residuals of one stage model.
-
-    Attributes:
-      effects: the effects added (empty: nominal).
-      stats: ResidualStats per run, each from the fold holding it out.
-      residuals: the held-out residual per run.
-      fits: the fit per fold.
-      full: the fit on all runs (for the reported parameters).
-      white: whether ``stats`` take the noise as white (the stage's
-        nominal residuals passed ``gap.noise_is_white``).
-    """
-
-    effects: tuple
-    stats: list
-    residuals: list
-    fits: list
-    full: fitting.StageFit
-    white: bool = False
-
-    def pooled(self) -> dict:
-        return gap.pooled(self.stats)
-
-
-def cross_validate(
-    stage, effects, runs, replays, folds, white=False
-) -> CrossValidation:
-    """Each run's residual held out of the fit of ``stage`` with
-    ``effects``, summarised with its noise as white (``white``,
-    ``gap.with_white_noise``) or estimated over blocks."""
-    stats = [None] * len(runs)
-    residuals = [None] * len(runs)
-    fits = []
-    for fold in folds:
-        train = [k for k in range(len(runs)) if k not in fold]
-        fit = fitting.fit_stage(
-            stage,
-            effects,
-            [runs[k] for k in train],
-            [replays[k] for k in train],
-        )
-        fits.append(fit)
-        for k in fold:
-            r = fitting.residual(fit, runs[k], replays[k])
-            residuals[k] = r
-            stats[k] = gap.summarise(r)
-    full = fitting.fit_stage(stage, effects, runs, replays)
-    if white:
-        stats = gap.with_white_noise(stats)
-    return CrossValidation(tuple(effects), stats, residuals, fits, full, white)
 
 
 def explains(before: float, after: dict, tolerance: float, stats=None):
@@ -334,20 +279,13 @@ def _simplest_first(ranking, nominal, before, tolerance):
     return [first] + [entry for entry in ranking if entry is not first]
 
 
-def _ranking(stage, candidates, data, nominal, tolerance) -> list:
+def _ranking(stage, candidates, data, nominal, tolerance, parallel) -> list:
     """Each candidate effect cross-validated on ``data`` (runs, replays,
     folds), best first (``_rank``)."""
-    runs, replays, folds = data
-    cvs = [
-        (
-            name,
-            cross_validate(
-                stage, [name], runs, replays, folds, white=nominal.white
-            ),
-        )
-        for name in candidates
-    ]
-    return _rank(cvs, nominal, tolerance)
+    cvs = cross_validate_all(
+        stage, [[name] for name in candidates], data, nominal.white, parallel
+    )
+    return _rank(list(zip(candidates, cvs, strict=True)), nominal, tolerance)
 
 
 def _rank(cvs, nominal, tolerance) -> list:
@@ -435,10 +373,14 @@ def _trend_detection(stage, data, nominal, tolerance):
     return (trend.NAME, figures, *_rebased(nominal, found.pairs))
 
 
-def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
+def _diagnose_stage(
+    stage, signal, unit, candidates, data, tolerance, parallel=None
+):
     """One stage's nominal gap, its significance and, when significant,
     the ranked effects and the choice; ``data`` is (runs, replays, folds),
-    or None when the stage cannot be judged (no run replayed)."""
+    or None when the stage cannot be judged (no run replayed);
+    ``parallel``: ``run_all``'s jobs and scheduler for the effects' fits."""
+    parallel = parallel or {}
     result = {
         "stage": stage,
         "signal": signal,
@@ -502,7 +444,9 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
             return result
         if not candidates:
             return result
-        ranking = _ranking(stage, candidates, data, nominal, tolerance)
+        ranking = _ranking(
+            stage, candidates, data, nominal, tolerance, parallel
+        )
         low = gap.bootstrap_shrink(nominal.stats, ranking[0]["cv"].stats)[0]
         if judged["material"] and low >= DETECTED_SHRINK:
             result.update(
@@ -543,7 +487,9 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
         result["status"] = "unexplained"
         return result
     if ranking is None:
-        ranking = _ranking(stage, candidates, data, nominal, tolerance)
+        ranking = _ranking(
+            stage, candidates, data, nominal, tolerance, parallel
+        )
     result["ranking"] = ranking
     best = ranking[0]
     chosen, final = [best["name"]], best["cv"]
@@ -554,20 +500,20 @@ def _diagnose_stage(stage, signal, unit, candidates, data, tolerance):
         # may act too. Try every pair of the leading candidates, since
         # the best pair need not contain the best single effect.
         leaders = [entry["name"] for entry in ranking[:PAIR_CANDIDATES]]
+        named = [
+            [first, second]
+            for i, first in enumerate(leaders)
+            for second in leaders[i + 1 :]
+        ]
         pairs = []
-        for i, first in enumerate(leaders):
-            for second in leaders[i + 1 :]:
-                cv = cross_validate(
-                    stage,
-                    [first, second],
-                    runs,
-                    replays,
-                    folds,
-                    white=nominal.white,
-                )
-                if against is not None:
-                    cv = against(cv)
-                pairs.append((cv.pooled()["gap"], [first, second], cv))
+        for names, cv in zip(
+            named,
+            cross_validate_all(stage, named, data, nominal.white, parallel),
+            strict=True,
+        ):
+            if against is not None:
+                cv = against(cv)
+            pairs.append((cv.pooled()["gap"], names, cv))
         if pairs:
             value, names, cv = min(pairs, key=lambda p: p[0])
             if value <= (1.0 - FURTHER_SHRINK) * left["gap"]:
